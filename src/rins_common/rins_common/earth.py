@@ -1,0 +1,124 @@
+"""WGS-84 Earth model: the one home of radii, normal gravity and Earth rate.
+
+Frames: the navigation frame n is local-level East-North-Up (REP-103) at the
+current position. Angles in radians, lengths in metres, SI throughout.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+#: WGS-84 semi-major axis [m].
+A: float = 6378137.0
+#: WGS-84 flattening.
+F: float = 1.0 / 298.257223563
+#: First eccentricity squared.
+E2: float = F * (2.0 - F)
+#: Semi-minor axis [m].
+B: float = A * (1.0 - F)
+#: Earth rotation rate [rad/s] (WGS-84).
+OMEGA_IE: float = 7.292115e-5
+#: Geocentric gravitational constant [m^3/s^2] (WGS-84).
+GM: float = 3.986004418e14
+#: Normal gravity at the equator [m/s^2] (WGS-84).
+GAMMA_E: float = 9.7803253359
+#: Somigliana constant k = (b gamma_p)/(a gamma_e) - 1.
+K_SOMIGLIANA: float = 0.00193185265241
+#: m = omega^2 a^2 b / GM.
+M_RATIO: float = OMEGA_IE**2 * A**2 * B / GM
+
+
+def principal_radii(lat_rad: ArrayLike, height_m: ArrayLike = 0.0) -> tuple[NDArray, NDArray]:
+    """Meridian and transverse radii of curvature plus height.
+
+    Parameters
+    ----------
+    lat_rad : array_like
+        Geodetic latitude [rad].
+    height_m : array_like
+        Height above the ellipsoid [m].
+
+    Returns
+    -------
+    rm_h, rn_h : ndarray
+        ``M + h`` (north-south) and ``N + h`` (east-west) [m].
+    """
+    sin_lat = np.sin(lat_rad)
+    w2 = 1.0 - E2 * sin_lat**2
+    w = np.sqrt(w2)
+    rn = A / w
+    rm = rn * (1.0 - E2) / w2
+    return rm + height_m, rn + height_m
+
+
+def normal_gravity(lat_rad: ArrayLike, height_m: ArrayLike = 0.0) -> NDArray:
+    """WGS-84 normal gravity magnitude with its height term [m/s^2].
+
+    Somigliana's closed formula on the ellipsoid, and the second-order free-air
+    expansion (NIMA TR8350.2 eq. 4-3) above it. Normal gravity includes the
+    centrifugal acceleration of the rotating Earth, so a body at rest on the
+    Earth measures the specific force ``-gravity_n`` with ``gravity_n = (0, 0, -g)``.
+    """
+    sin2 = np.sin(lat_rad) ** 2
+    g0 = GAMMA_E * (1.0 + K_SOMIGLIANA * sin2) / np.sqrt(1.0 - E2 * sin2)
+    h = np.asarray(height_m, dtype=float)
+    return g0 * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * sin2) * h + 3.0 * h**2 / A**2)
+
+
+def gravity_n(lat_rad: ArrayLike, height_m: ArrayLike = 0.0) -> NDArray:
+    """Normal gravity vector in ENU [m/s^2], shape (..., 3): ``(0, 0, -g)``."""
+    g = np.asarray(normal_gravity(lat_rad, height_m))
+    out = np.zeros(g.shape + (3,))
+    out[..., 2] = -g
+    return out
+
+
+def earth_rate_n(lat_rad: ArrayLike) -> NDArray:
+    """Earth rotation rate in ENU [rad/s], shape (..., 3): ``(0, W cos L, W sin L)``."""
+    lat = np.asarray(lat_rad, dtype=float)
+    out = np.zeros(lat.shape + (3,))
+    out[..., 1] = OMEGA_IE * np.cos(lat)
+    out[..., 2] = OMEGA_IE * np.sin(lat)
+    return out
+
+
+def transport_rate_n(lat_rad: ArrayLike, height_m: ArrayLike, vel_n: ArrayLike) -> NDArray:
+    """Transport rate ``omega_en_n`` in ENU [rad/s], shape (..., 3).
+
+    ``(-vN/(M+h), vE/(N+h), vE tan L/(N+h))`` for velocity ``vel_n`` = (vE, vN, vU) [m/s].
+    """
+    vel = np.asarray(vel_n, dtype=float)
+    rm_h, rn_h = principal_radii(lat_rad, height_m)
+    out = np.empty(np.broadcast_shapes(np.shape(rm_h) + (3,), vel.shape))
+    out[..., 0] = -vel[..., 1] / rm_h
+    out[..., 1] = vel[..., 0] / rn_h
+    out[..., 2] = vel[..., 0] * np.tan(lat_rad) / rn_h
+    return out
+
+
+def position_error_m(lat_rad: ArrayLike, lon_rad: ArrayLike, height_m: ArrayLike,
+                     lat_ref_rad: ArrayLike, lon_ref_rad: ArrayLike,
+                     height_ref_m: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+    """Position error ``(estimate - reference)`` in metres, the contract's convention.
+
+    Latitude error is ``dlat * (M + h)``, longitude error ``dlon * (N + h) cos(lat)``,
+    with radii and height of the reference.
+
+    Returns
+    -------
+    north_m, east_m, up_m : ndarray
+    """
+    rm_h, rn_h = principal_radii(lat_ref_rad, height_ref_m)
+    dlon = np.asarray(lon_rad) - np.asarray(lon_ref_rad)
+    dlon = (dlon + np.pi) % (2.0 * np.pi) - np.pi
+    north = (np.asarray(lat_rad) - np.asarray(lat_ref_rad)) * rm_h
+    east = dlon * rn_h * np.cos(lat_ref_rad)
+    up = np.asarray(height_m) - np.asarray(height_ref_m)
+    return north, east, up
+
+
+def schuler_period_s(lat_rad: float = 0.0, height_m: float = 0.0) -> float:
+    """Schuler period ``2 pi sqrt(R / g)`` with ``R = sqrt(M N)`` [s] (about 84.4 min)."""
+    rm_h, rn_h = principal_radii(lat_rad, height_m)
+    r = float(np.sqrt(rm_h * rn_h))
+    return float(2.0 * np.pi * np.sqrt(r / normal_gravity(lat_rad, height_m)))

@@ -1,0 +1,50 @@
+"""Topic names and the flow-control protocol constants shared by every node (ROS-free).
+
+The nodes turn these into ``rclpy`` QoS profiles; keeping the numbers here means
+the orchestrator, the recorder, the player and the nodes can never disagree.
+
+Flow control (the graph is lossless at every speed)
+---------------------------------------------------
+* The orchestrator publishes ``/clock``; producers (turntable, IMU) publish every
+  sample whose stamp is ``<=`` the newest clock time, in stamp order, and nothing
+  before the first clock message.
+* Consumers (INS, recorder) publish :data:`FLOW_ACK` (rins_msgs/FlowAck) with the
+  stamp of the newest IMU sample they consumed; ``stamp_ns = -1`` means *ready*.
+  Producers publish a ready ack whose ``count`` is the number of subscriptions
+  matched on their sample topics, so the orchestrator starts the clock only when
+  every data path is connected (nothing is published into the void).
+* The orchestrator never advances the clock more than the flow window beyond the
+  slowest consumer's ack, and the reliable queues are deeper than that window, so
+  no sample can be dropped.
+"""
+from __future__ import annotations
+
+CLOCK = "/clock"
+GIMBAL_STATE = "/rins/gimbal/state"
+GIMBAL_JOINTS = "/rins/gimbal/joint_states"
+IMU_RAW = "/rins/imu/data_raw"
+IMU_TEMPERATURE = "/rins/imu/temperature"
+IMU_ERROR_MODEL = "/rins/imu/error_model"
+TRUTH_FIX = "/rins/truth/fix"
+TRUTH_ODOM = "/rins/truth/odom"
+INS_FIX = "/rins/ins/fix"
+INS_ODOM = "/rins/ins/odom"
+INS_IMU = "/rins/ins/imu"
+INS_ERROR = "/rins/ins/error"
+SCENARIO = "/rins/scenario"
+FLOW_ACK = "/rins/flow/ack"
+DIAGNOSTICS = "/diagnostics"
+
+#: Frames.
+FRAME_VEHICLE = "base_link"
+FRAME_IMU = "rins_imu"
+FRAME_NAV = "enu"
+JOINT_OUTER = "rins_outer"
+JOINT_INNER = "rins_inner"
+
+#: Reliable KEEP_LAST depth for sample topics: far deeper than the flow window.
+SAMPLE_QUEUE_DEPTH = 5000
+#: Largest simulated time [s] the clock may run ahead of the slowest consumer.
+FLOW_WINDOW_S = 0.5
+#: Consumers acknowledge at least every this many IMU samples.
+ACK_EVERY_SAMPLES = 10
