@@ -1,0 +1,74 @@
+"""ROS parameters from configuration keys: the one ROS-aware module of rins_common.
+
+Nodes declare their scenario keys as parameters with descriptors (description
+with unit, range) generated from the same :class:`~rins_common.config.Key`
+objects that validate scenario YAML, then validate the values into the package's
+frozen dataclass and refuse to start on a bad value. Parameter names are the
+dotted scenario keys (``gyro.bias_deg_h``, ``gyro.misalignment_arcsec.xz``), so a
+ROS parameters file may nest them exactly like the scenario YAML.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.node import Node
+
+from .config import MISALIGNMENT_KEYS, Key, Section, iter_keys
+
+_TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
+          "str": ParameterType.PARAMETER_STRING, "choice": ParameterType.PARAMETER_STRING,
+          "bool": ParameterType.PARAMETER_BOOL, "vec3": ParameterType.PARAMETER_DOUBLE_ARRAY}
+
+
+def _descriptor(key: Key, name: str, unit_doc: str | None = None) -> ParameterDescriptor:
+    d = ParameterDescriptor(name=name, type=_TYPES.get(key.kind, ParameterType.PARAMETER_DOUBLE),
+                            description=unit_doc or key.doc,
+                            additional_constraints="allowed: " + key.allowed(), read_only=True)
+    lo = -math.inf if key.lo is None else key.lo
+    hi = math.inf if key.hi is None else key.hi
+    if key.kind in ("float", "misalign") and math.isfinite(lo) and math.isfinite(hi):
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                     step=0.0)]
+    if key.kind == "int" and math.isfinite(lo) and math.isfinite(hi):
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+    return d
+
+
+def declare_section(node: Node, section: Section, prefix: str = "") -> dict[str, Any]:
+    """Declare every key of ``section`` on ``node``; return the values as a nested dict.
+
+    The dict has the shape of the scenario YAML section, ready for the package's
+    ``from_dict`` (which validates and raises ``UserError`` naming the key).
+    ``prefix`` (e.g. ``"site"``) namespaces the parameters.
+    """
+    out: dict[str, Any] = {}
+    for path, key in iter_keys(section):
+        name = f"{prefix}.{path}" if prefix else path
+        if key.kind == "misalign":
+            sub = {}
+            for m in MISALIGNMENT_KEYS:
+                default = float((key.default or {}).get(m, 0.0))
+                p = node.declare_parameter(f"{name}.{m}", default,
+                                           _descriptor(key, f"{name}.{m}", f"{key.doc} ({m})"))
+                sub[m] = p.value
+            value: Any = sub
+        else:
+            default = key.default
+            if key.kind == "vec3":
+                default = [float(v) for v in default]
+            elif key.kind == "float":
+                default = float(default)
+            p = node.declare_parameter(name, default, _descriptor(key, name))
+            value = p.value
+            if key.kind == "vec3" and value is not None:
+                value = list(value)
+        _set(out, path.split("."), value)
+    return out
+
+
+def _set(d: dict[str, Any], parts: list[str], value: Any) -> None:
+    for p in parts[:-1]:
+        d = d.setdefault(p, {})
+    d[parts[-1]] = value
