@@ -25,7 +25,8 @@ _TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETE
 def _descriptor(key: Key, name: str, unit_doc: str | None = None) -> ParameterDescriptor:
     d = ParameterDescriptor(name=name, type=_TYPES.get(key.kind, ParameterType.PARAMETER_DOUBLE),
                             description=unit_doc or key.doc,
-                            additional_constraints="allowed: " + key.allowed(), read_only=True)
+                            additional_constraints="allowed: " + key.allowed(), read_only=True,
+                            dynamic_typing=True)  # 100 and 100.0 both accepted; the dataclass validates
     lo = -math.inf if key.lo is None else key.lo
     hi = math.inf if key.hi is None else key.hi
     if key.kind in ("float", "misalign") and math.isfinite(lo) and math.isfinite(hi):
