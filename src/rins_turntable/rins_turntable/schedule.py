@@ -20,6 +20,16 @@ Gimbal structure and frames
 Times: ``t_ns`` are integer nanoseconds of simulated time since the start (int64).
 Every step boundary is an integer nanosecond; a turn whose nominal duration is
 not, is stretched to the next nanosecond at a rate that keeps its angle exact.
+The stop attitudes are snapped to their exact values (a 180 deg turn lands on
+quaternion components 0, +-1/2, +-1/sqrt(2), +-1), so weeks of cycles never drift.
+
+Quaternion sign: stop attitudes are stored with a non-negative scalar part, so the
+quaternion (not the rotation) may change sign at the end of a turn. Compare
+rotations (DCMs, products), never raw quaternion components across a turn end.
+
+Paper mapping (Kim et al. 2018): ``rot_n_imu = rot_n_vehicle * rot_vehicle_imu``
+is the paper's ``C_b^n``; its stop values are Table 1's, its columns during turns
+the cosine/sine patterns of eqs. (5)-(13).
 """
 from __future__ import annotations
 
@@ -55,6 +65,15 @@ YUAN16_AXES: tuple[str, ...] = ("+U", "+E", "-U", "-E", "-E", "-U", "+E", "+U",
 
 OUTER: int = 0
 INNER: int = 1
+#: Joint names by index (``OUTER``, ``INNER``), as in sensor_msgs/JointState.
+JOINT_NAMES: tuple[str, str] = ("rins_outer", "rins_inner")
+
+#: Keys of a step mapping (schedule YAML): required ones, then optional ones.
+STEP_KEYS_REQUIRED: tuple[str, ...] = ("axis", "angle_deg", "rate_deg_s", "stop_s")
+STEP_KEYS_OPTIONAL: tuple[str, ...] = ("accel_deg_s2", "label")
+
+#: Largest turn angle of one step [deg] (ten revolutions: anything more is a typo).
+MAX_ANGLE_DEG: float = 3600.0
 
 
 @dataclass(frozen=True)
@@ -66,13 +85,14 @@ class Step:
     axis : str
         Signed vehicle axis of the turn: ``+U``, ``-E``, ``+x``... (sign mandatory).
     angle_deg : float
-        Turn angle [deg], > 0 (the sense is the axis sign).
+        Turn angle [deg], nonzero, ``|angle_deg| <= 3600``. The sense of the turn is
+        the axis sign times the angle sign (``-U`` by 180 = ``+U`` by -180).
     rate_deg_s : float
-        Turn rate [deg/s], > 0 (peak rate with an acceleration limit).
+        Turn rate [deg/s], > 0 (the cruise rate with an acceleration limit).
     stop_s : float
         Stop before the turn [s], >= 0.
     accel_deg_s2 : float or None
-        Angular acceleration limit [deg/s^2]; None for constant-rate turns (the paper).
+        Angular acceleration limit [deg/s^2], > 0; None for constant-rate turns (the paper).
     label : str
         Name of the step (``"1"``..``"16"`` for yuan16).
     """
@@ -85,6 +105,7 @@ class Step:
     label: str = ""
 
     def to_dict(self) -> dict[str, Any]:
+        """The step as a YAML mapping (what :func:`loads` accepts)."""
         d: dict[str, Any] = {"label": self.label, "axis": self.axis,
                              "angle_deg": self.angle_deg, "rate_deg_s": self.rate_deg_s,
                              "stop_s": self.stop_s}
@@ -99,7 +120,9 @@ class Pieces:
 
     Within piece p and local time ``tau`` [s] the turn angle about ``axis_v[p]`` is
     ``theta0 + rate0 tau + accel tau^2 / 2`` [rad] measured from the start of the
-    turn, and ``rot_vehicle_imu = R(axis_v, theta) * q_turn0``.
+    turn, and ``rot_vehicle_imu = R(axis_v, theta) * q_turn0 = q_turn0 * R(axis_i, theta)``.
+    Stop pieces have ``theta0 = rate0 = accel = 0`` and carry the axis and joint of the
+    turn that follows them.
     """
 
     start_ns: NDArray   # (P,) int64, offset within the cycle
@@ -108,6 +131,7 @@ class Pieces:
     phase: NDArray      # (P,) PHASE_STOP | PHASE_TURN
     step_start_ns: NDArray  # (P,) int64, start of the step (its stop) within the cycle
     axis_v: NDArray     # (P, 3) turn axis in the vehicle frame (unit, signed)
+    axis_i: NDArray     # (P, 3) the same axis in IMU axes (constant during the turn)
     q_turn0: NDArray    # (P, 4) rot_vehicle_imu at the start of the turn (or the stop)
     theta0: NDArray     # (P,) rad at piece start
     rate0: NDArray      # (P,) rad/s at piece start (>= 0: sense is in axis_v)
@@ -125,7 +149,7 @@ class GimbalSample:
     cycle: NDArray         # (N,) completed cycles
     step: NDArray          # (N,) 1-based step
     phase: NDArray         # (N,) PHASE_STOP | PHASE_TURN
-    time_in_step_s: NDArray  # (N,)
+    time_in_step_s: NDArray  # (N,) time since the start of the step (its stop) [s]
     angles_rad: NDArray    # (N, 2) outer, inner joint angles (unwrapped)
     rates_rad_s: NDArray   # (N, 2) outer, inner joint rates
     rot_vehicle_imu: NDArray  # (N, 4) quaternion, IMU -> vehicle
@@ -139,7 +163,10 @@ def _ns(seconds: float) -> int:
 def _turn_profile(angle: float, rate: float, accel: float | None) -> tuple[int, list]:
     """Integer-ns duration and sub-pieces ``(dur_ns, rate0, accel)`` of one turn.
 
-    The profile is adjusted to the ns-rounded duration so that the angle is exact.
+    ``angle`` [rad] > 0, ``rate`` [rad/s] > 0, ``accel`` [rad/s^2] > 0 or None.
+    The profile is adjusted to the ns-rounded duration so that the angle is exact:
+    the rate (constant turn) or the cruise rate (trapezoid) is recomputed from the
+    rounded times, so ``sum(rate0 tau + accel tau^2 / 2) = angle`` to rounding.
     """
     if accel is None:
         dur = _ns(angle / rate)
@@ -151,8 +178,8 @@ def _turn_profile(angle: float, rate: float, accel: float | None) -> tuple[int, 
         t = dur / NS
         ta_ns = _ns(ta)
         ta_s = ta_ns / NS
-        if 2 * ta_ns >= dur:      # degenerate after rounding: fall back to a triangle
-            return _triangle(angle, dur)
+        if ta_ns == 0 or 2 * ta_ns >= dur:  # degenerate after rounding
+            return _triangle(angle, dur) if ta_ns else (dur, [(dur, angle / t, 0.0)])
         # keep the ramp time, solve for the cruise rate giving the exact angle
         r = angle / (t - ta_s)
         a = r / ta_s
@@ -169,9 +196,9 @@ def _triangle(angle: float, dur: int) -> tuple[int, list]:
     return dur, [(half, 0.0, r / t1), (dur - half, r, -r / t2)]
 
 
-def _parse_axis(axis: str, where: str) -> NDArray:
+def _parse_axis(axis: Any, where: str) -> NDArray:
     if not isinstance(axis, str) or len(axis) != 2 or axis[0] not in "+-" or axis[1] not in AXES:
-        raise UserError(f"{where}.axis: {axis!r} is not allowed; expected a signed vehicle axis "
+        raise UserError(f"{where}: {axis!r} is not allowed; expected a signed vehicle axis "
                         "such as +U, -E, +x (axes E, N, U or x, y, z)")
     return AXES[axis[1]] * (1.0 if axis[0] == "+" else -1.0)
 
@@ -179,25 +206,53 @@ def _parse_axis(axis: str, where: str) -> NDArray:
 class Schedule:
     """A compiled, periodic indexing schedule.
 
-    Build with :func:`builtin`, :meth:`from_steps` or :func:`load`.
+    Build with :func:`builtin`, :func:`yuan16`, :func:`none`, :meth:`from_steps`,
+    :func:`load` or :func:`loads`.
+
+    Parameters
+    ----------
+    name : str
+        Name shown to users (``yuan16``, the YAML ``name``).
+    steps : sequence of Step
+        The steps of one cycle (already validated: use :meth:`from_steps` for user data).
+    where : str
+        Where the steps came from, for error messages (a file, ``turntable.sequence``).
+
+    Raises
+    ------
+    UserError
+        A turn the gimbal cannot realise, or steps that do not return to the start.
     """
 
-    def __init__(self, name: str, steps: Sequence[Step]):
+    def __init__(self, name: str, steps: Sequence[Step], where: str = "turntable schedule"):
         self.name = name
         self.steps: tuple[Step, ...] = tuple(steps)
-        self.pieces, self.cycle_ns, self.end_q, self.end_joints = _compile(self.steps)
+        self.pieces, self.cycle_ns, self.end_q, self.end_joints = _compile(self.steps, where)
 
     # -- construction -----------------------------------------------------------------
     @classmethod
     def from_steps(cls, name: str, steps: Iterable[Step | Mapping[str, Any]],
-                   where: str = "turntable.schedule") -> "Schedule":
-        """Validated schedule from :class:`Step` objects or their mappings (YAML)."""
-        return cls(name, [_validate_step(s, f"{where}[{i}]", i + 1) for i, s in enumerate(steps)])
+                   where: str = "turntable schedule") -> "Schedule":
+        """Validated schedule from :class:`Step` objects or their mappings (YAML).
+
+        Error messages read ``{where}: steps[i].key: value ...; expected ...``.
+        """
+        return cls(name, [_validate_step(s, where, i) for i, s in enumerate(steps)], where)
 
     def to_yaml(self) -> str:
         """YAML text that :func:`loads` turns back into the same schedule."""
         return yaml.safe_dump({"name": self.name, "steps": [s.to_dict() for s in self.steps]},
                               sort_keys=False)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Schedule):
+            return NotImplemented
+        return self.name == other.name and self.steps == other.steps
+
+    __hash__ = None  # type: ignore[assignment]  (mutable-looking; compare, don't hash)
+
+    def __repr__(self) -> str:
+        return f"Schedule({self.name!r}, {len(self.steps)} steps, cycle {self.cycle_s:g} s)"
 
     @property
     def cycle_s(self) -> float:
@@ -214,7 +269,13 @@ class Schedule:
     def locate(self, t_ns: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
         """Cycle count, piece index and time since the piece start [s] at each ``t_ns``.
 
-        A time exactly on a boundary belongs to the later piece.
+        A time exactly on a boundary belongs to the later piece. The split is exact
+        integer arithmetic, so a time weeks into the run lands on the same piece and
+        local time as the same offset in the first cycle.
+
+        Returns
+        -------
+        cycle : (N,) int64, piece : (N,) int, tau_s : (N,) float [s]
         """
         t = np.asarray(t_ns, dtype=np.int64)
         if self.cycle_ns == 0:
@@ -245,7 +306,7 @@ class Schedule:
         return theta, rate, q
 
     def state(self, t_ns: ArrayLike) -> GimbalSample:
-        """Gimbal state at the times ``t_ns`` (int64 ns), vectorised."""
+        """Gimbal state at the times ``t_ns`` (int64 ns, >= 0), vectorised."""
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
         cycle, idx, tau = self.locate(t)
         p = self.pieces
@@ -258,8 +319,7 @@ class Schedule:
         rates[rows, p.joint[idx]] = p.joint_sign[idx] * rate
         # the turn axis is fixed in both frames during a turn: in IMU axes it is
         # rot_vehicle_imu^-1 axis_v, constant; at stops the rate is zero.
-        axis_i = quat_rotate(quat_conj(p.q_turn0[idx]), p.axis_v[idx])
-        omega_vi_i = axis_i * rate[:, None]
+        omega_vi_i = p.axis_i[idx] * rate[:, None]
         off = (t - cycle * self.cycle_ns) if self.cycle_ns else t
         return GimbalSample(
             t_ns=t, cycle=cycle, step=p.step[idx], phase=p.phase[idx],
@@ -276,8 +336,29 @@ class Schedule:
 
         Returns ``q_{imu(t0) imu(t1)} = rot_vehicle_imu(t0)^-1 * rot_vehicle_imu(t1)``
         (maps IMU-frame vectors at t1 into IMU axes at t0), shape (N, 4).
+
+        When both times are in the same piece (the usual IMU interval) the rotation is
+        formed directly as ``R(axis_i, theta(t1) - theta(t0))`` with the angle
+        difference computed from the time difference, so it carries no cancellation
+        error from two large attitudes; across breakpoints the attitudes are composed.
         """
-        return quat_mul(quat_conj(self.rot_vehicle_imu(t0_ns)), self.rot_vehicle_imu(t1_ns))
+        t0 = np.atleast_1d(np.asarray(t0_ns, dtype=np.int64))
+        t1 = np.atleast_1d(np.asarray(t1_ns, dtype=np.int64))
+        t0, t1 = np.broadcast_arrays(t0, t1)
+        c0, i0, tau0 = self.locate(t0)
+        c1, i1, tau1 = self.locate(t1)
+        q0 = self.eval_pieces(i0, tau0)[2]
+        q1 = self.eval_pieces(i1, tau1)[2]
+        q = quat_mul(quat_conj(q0), q1)
+        same = (c0 == c1) & (i0 == i1)
+        if np.any(same):
+            p = self.pieces
+            k = i0[same]
+            dtau = (t1[same] - t0[same]) / NS
+            # theta(tau1) - theta(tau0) = dtau (rate0 + accel (tau0 + tau1) / 2)
+            dtheta = dtau * (p.rate0[k] + 0.5 * p.accel[k] * (tau0[same] + tau1[same]))
+            q[same] = quat_from_axis_angle(p.axis_i[k], dtheta)
+        return q
 
     def breakpoints(self, t0_ns: int, t1_ns: int) -> NDArray:
         """Absolute piece boundaries strictly inside ``(t0_ns, t1_ns)`` (sorted int64).
@@ -294,88 +375,127 @@ class Schedule:
                 + starts[None, :]).ravel()
         return allb[(allb > t0_ns) & (allb < t1_ns)]
 
+    def step_table(self) -> list[dict[str, Any]]:
+        """One row per step of the first cycle, for documentation and ``--help`` texts.
 
-def _validate_step(s: Step | Mapping[str, Any], where: str, number: int) -> Step:
+        Keys: ``step`` (label), ``axis``, ``angle_deg``, ``joint`` (``rins_outer`` or
+        ``rins_inner``), ``stop_start_s``, ``turn_start_s``, ``turn_end_s``,
+        ``diag_stop`` (diagonal of ``rot_vehicle_imu`` during the stop before the turn,
+        rounded to 12 digits), ``outer_deg``, ``inner_deg`` (joint angles after the turn).
+        """
+        from rins_common.rotation import quat_to_dcm
+
+        p = self.pieces
+        rows = []
+        for i, s in enumerate(self.steps):
+            turn = np.flatnonzero((p.step == i + 1) & (p.phase == PHASE_TURN))
+            first, last = turn[0], turn[-1]
+            after = p.joints0[first].copy()
+            after[p.joint[first]] += p.joint_sign[first] * abs(s.angle_deg) * DEG
+            rows.append({
+                "step": s.label, "axis": s.axis, "angle_deg": s.angle_deg,
+                "joint": JOINT_NAMES[int(p.joint[first])],
+                "stop_start_s": int(p.step_start_ns[first]) / NS,
+                "turn_start_s": int(p.start_ns[first]) / NS,
+                "turn_end_s": int(p.end_ns[last]) / NS,
+                "diag_stop": tuple(float(x) for x in np.round(np.diag(
+                    quat_to_dcm(p.q_turn0[first])), 12) + 0.0),
+                "outer_deg": float(after[OUTER] / DEG), "inner_deg": float(after[INNER] / DEG),
+            })
+        return rows
+
+
+def _validate_step(s: Step | Mapping[str, Any], where: str, i: int) -> Step:
+    """A validated :class:`Step` from a Step or a mapping; ``i`` is its 0-based index."""
+    field = f"steps[{i}]"
     if isinstance(s, Step):
         d = s.to_dict()
     elif isinstance(s, Mapping):
         d = dict(s)
     else:
-        raise UserError(f"{where}: {s!r} is not a step; expected a mapping with keys "
-                        "axis, angle_deg, rate_deg_s, stop_s[, accel_deg_s2, label]")
-    allowed = {"label", "axis", "angle_deg", "rate_deg_s", "stop_s", "accel_deg_s2"}
+        raise UserError(f"{where}: {field}: {s!r} is not a step; expected a mapping with keys "
+                        + ", ".join(STEP_KEYS_REQUIRED) + " (optional: "
+                        + ", ".join(STEP_KEYS_OPTIONAL) + ")")
+    allowed = STEP_KEYS_REQUIRED + STEP_KEYS_OPTIONAL
     for k in d:
         if k not in allowed:
-            raise UserError(f"{where}: unknown step key {k!r}; allowed: " + ", ".join(sorted(allowed)))
-    if "axis" not in d:
-        raise UserError(f"{where}: a step needs an 'axis' (e.g. +U, -E)")
-    _parse_axis(d["axis"], where)
+            raise UserError(f"{where}: {field}: unknown step key {k!r}; allowed: "
+                            + ", ".join(allowed))
+    for k in STEP_KEYS_REQUIRED:
+        if k not in d:
+            raise UserError(f"{where}: {field}.{k}: missing; every step needs "
+                            + ", ".join(STEP_KEYS_REQUIRED) + " (optional: "
+                            + ", ".join(STEP_KEYS_OPTIONAL) + ")")
+    _parse_axis(d["axis"], f"{where}: {field}.axis")
 
-    def num(key: str, default: float | None, positive: bool, allow_zero: bool = False):
-        v = d.get(key, default)
-        if v is None:
-            return None
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise UserError(f"{where}.{key}: {v!r} is not allowed; expected a finite number"
-                            + (" > 0" if positive and not allow_zero else " >= 0"))
-        if v < 0 or (v == 0 and not allow_zero):
-            raise UserError(f"{where}.{key}: {v!r} is not allowed; expected a finite number"
-                            + (" >= 0" if allow_zero else " > 0"))
+    def num(key: str, test, expect: str) -> float:
+        v = d[key]
+        bad = isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+        if bad or not test(float(v)):
+            raise UserError(f"{where}: {field}.{key}: {v!r} is not allowed; expected {expect}")
         return float(v)
 
-    angle = num("angle_deg", 180.0, True)
-    rate = num("rate_deg_s", 12.0, True)
-    stop = num("stop_s", 30.0, True, allow_zero=True)
-    accel = num("accel_deg_s2", None, True)
-    if angle > 3600.0:
-        raise UserError(f"{where}.angle_deg: {angle!r} is not allowed; expected 0 < angle <= 3600")
-    label = str(d.get("label") or number)
+    angle = num("angle_deg", lambda v: v != 0.0 and abs(v) <= MAX_ANGLE_DEG,
+                f"a finite nonzero number of degrees with |angle| <= {MAX_ANGLE_DEG:g} "
+                "(the sign, with the axis sign, gives the sense)")
+    rate = num("rate_deg_s", lambda v: v > 0.0, "a finite number > 0 [deg/s]")
+    stop = num("stop_s", lambda v: v >= 0.0, "a finite number >= 0 [s]")
+    accel = None
+    if d.get("accel_deg_s2") is not None:
+        accel = num("accel_deg_s2", lambda v: v > 0.0,
+                    "a finite number > 0 [deg/s^2] (omit it for constant-rate turns)")
+    label = d.get("label")
+    label = str(i + 1) if label is None or label == "" else str(label)
     return Step(axis=d["axis"], angle_deg=angle, rate_deg_s=rate, stop_s=stop,
                 accel_deg_s2=accel, label=label)
 
 
-def _compile(steps: Sequence[Step]):
+def _compile(steps: Sequence[Step], where: str):
     """Pieces of one cycle, its period, and the attitude/joints at the cycle's end."""
     rows: list[tuple] = []
     q = IDENTITY.copy()
     joints = np.zeros(2)
     t = 0
+    z = np.array([0.0, 0.0, 1.0])
     if not steps:
-        rows.append((0, 0, 0, PHASE_STOP, 0, np.array([0.0, 0.0, 1.0]), q, 0.0, 0.0, 0.0,
-                     INNER, 1.0, joints.copy()))
-    for number, s in enumerate(steps, start=1):
-        axis = _parse_axis(s.axis, f"step {s.label or number}")
+        rows.append((0, 0, 0, PHASE_STOP, 0, z, z, q, 0.0, 0.0, 0.0, INNER, 1.0, joints.copy()))
+    for i, s in enumerate(steps):
+        number = i + 1
+        axis = _parse_axis(s.axis, f"{where}: steps[{i}].axis")
+        if s.angle_deg < 0:  # a negative angle reverses the sense of the axis
+            axis = -axis
         step_start = t
         stop_ns = _ns(s.stop_s)
         # which joint realises a turn about this vehicle axis?
-        inner_axis_v = quat_rotate(q, np.array([0.0, 0.0, 1.0]))
+        inner_axis_v = quat_rotate(q, z)
         if abs(abs(axis[0]) - 1.0) < 1e-12:
             joint, sign = OUTER, float(np.sign(axis[0]))
         elif abs(abs(float(inner_axis_v @ axis)) - 1.0) < 1e-9:
             joint, sign = INNER, float(np.sign(inner_axis_v @ axis))
         else:
             raise UserError(
-                f"turntable schedule step {s.label or number}: a turn about {s.axis} needs the "
-                "inner (yaw) axis along it, but at that point the inner axis is along "
-                f"{np.round(inner_axis_v, 6).tolist()} in the vehicle frame; allowed: a turn "
-                "about vehicle x (E) or about the current inner axis")
+                f"{where}: steps[{i}].axis: {s.axis!r} cannot be realised by the gimbal at "
+                f"that point: a turn about it needs the inner (yaw) axis along it, but the "
+                f"inner axis is along {np.round(inner_axis_v, 6).tolist()} in the vehicle "
+                "frame; allowed: a turn about vehicle x (E) or about the current inner axis")
+        axis_i = quat_rotate(quat_conj(q), axis)
+        axis_i = np.where(np.abs(axis_i) < 1e-15, 0.0, axis_i)
         if stop_ns > 0:
             rows.append((step_start, step_start + stop_ns, number, PHASE_STOP, step_start,
-                         axis, q.copy(), 0.0, 0.0, 0.0, joint, sign, joints.copy()))
+                         axis, axis_i, q.copy(), 0.0, 0.0, 0.0, joint, sign, joints.copy()))
         t = step_start + stop_ns
-        angle = s.angle_deg * DEG
+        angle = abs(s.angle_deg) * DEG
         accel = None if s.accel_deg_s2 is None else s.accel_deg_s2 * DEG
         dur, subs = _turn_profile(angle, s.rate_deg_s * DEG, accel)
         theta = 0.0
         for sub_ns, r0, a in subs:
-            rows.append((t, t + sub_ns, number, PHASE_TURN, step_start, axis, q.copy(),
+            rows.append((t, t + sub_ns, number, PHASE_TURN, step_start, axis, axis_i, q.copy(),
                          theta, r0, a, joint, sign, joints.copy()))
             tau = sub_ns / NS
             theta = theta + r0 * tau + 0.5 * a * tau * tau
             t += sub_ns
         # land exactly on the commanded angle (no accumulation of rounding over cycles)
-        q = quat_mul(quat_from_axis_angle(axis, angle), q)
-        q = _snap(q)
+        q = _snap(quat_mul(quat_from_axis_angle(axis, angle), q))
         joints[joint] += sign * angle
     cycle_ns = t
     cols = list(zip(*rows))
@@ -383,23 +503,24 @@ def _compile(steps: Sequence[Step]):
         start_ns=np.array(cols[0], dtype=np.int64), end_ns=np.array(cols[1], dtype=np.int64),
         step=np.array(cols[2], dtype=np.int64), phase=np.array(cols[3], dtype=np.int64),
         step_start_ns=np.array(cols[4], dtype=np.int64), axis_v=np.array(cols[5]),
-        q_turn0=np.array(cols[6]), theta0=np.array(cols[7], dtype=float),
-        rate0=np.array(cols[8], dtype=float), accel=np.array(cols[9], dtype=float),
-        joint=np.array(cols[10], dtype=np.int64), joint_sign=np.array(cols[11], dtype=float),
-        joints0=np.array(cols[12]))
-    if steps and np.max(np.abs(_snap(q) - IDENTITY)) > 1e-12:
+        axis_i=np.array(cols[6]), q_turn0=np.array(cols[7]),
+        theta0=np.array(cols[8], dtype=float), rate0=np.array(cols[9], dtype=float),
+        accel=np.array(cols[10], dtype=float), joint=np.array(cols[11], dtype=np.int64),
+        joint_sign=np.array(cols[12], dtype=float), joints0=np.array(cols[13]))
+    if steps and np.max(np.abs(q - IDENTITY)) > 1e-12:
         # a schedule that does not return to its start attitude would not be periodic:
         # the pieces of the next cycle would start from the wrong attitude.
         raise UserError(
-            "turntable schedule: the steps must bring the IMU block back to its start "
+            f"{where}: steps: the steps must bring the IMU block back to its start "
             f"attitude at the end of the cycle; they end at outer={joints[0] / DEG:g} deg, "
-            f"inner={joints[1] / DEG:g} deg (allowed: multiples of 360 deg)")
+            f"inner={joints[1] / DEG:g} deg (allowed: each joint a multiple of 360 deg)")
     return pieces, cycle_ns, q, joints
 
 
 def _snap(q: NDArray) -> NDArray:
     """Remove rounding from quaternions whose components are multiples of 1/2 or
-    1/sqrt(2) (the attitudes reached by 90/180 deg turns), then normalise."""
+    1/sqrt(2) (the attitudes reached by 90/180 deg turns), then normalise, with a
+    canonical sign (scalar part > 0, or the first nonzero component > 0)."""
     out = q.copy()
     for c in (0.0, 0.5, 1.0, math.sqrt(0.5)):
         for sgn in (1.0, -1.0):
@@ -416,10 +537,16 @@ def _first_nonzero_negative(q: NDArray) -> bool:
 
 def yuan16(rate_deg_s: float = 12.0, stop_s: float = 30.0,
            accel_deg_s2: float | None = None) -> Schedule:
-    """The 16-step sequence (Yuan et al. 2012; Kim et al. 2018 Fig. 1, Table 1)."""
+    """The 16-step sequence (Yuan et al. 2012; Kim et al. 2018 Fig. 1, Table 1).
+
+    Each step: stop ``stop_s``, then 180 deg about the axis of :data:`YUAN16_AXES`
+    at ``rate_deg_s`` (optionally with an acceleration limit). With the defaults turn
+    k (1..16) runs over ``[45 k - 15, 45 k]`` s of each 720 s cycle.
+    """
     return Schedule.from_steps("yuan16", [
         Step(axis=a, angle_deg=180.0, rate_deg_s=rate_deg_s, stop_s=stop_s,
-             accel_deg_s2=accel_deg_s2, label=str(i + 1)) for i, a in enumerate(YUAN16_AXES)])
+             accel_deg_s2=accel_deg_s2, label=str(i + 1)) for i, a in enumerate(YUAN16_AXES)],
+        where="turntable.sequence yuan16")
 
 
 def none() -> Schedule:
@@ -437,7 +564,11 @@ BUILTIN: dict[str, str] = {
 
 def builtin(name: str, rate_deg_s: float = 12.0, stop_s: float = 30.0,
             accel_deg_s2: float | None = None) -> Schedule:
-    """A built-in schedule by name."""
+    """A built-in schedule by name (see :data:`BUILTIN`).
+
+    ``rate_deg_s``, ``stop_s`` and ``accel_deg_s2`` apply to ``yuan16``; ``none`` has
+    no turns.
+    """
     if name == "yuan16":
         return yuan16(rate_deg_s, stop_s, accel_deg_s2)
     if name == "none":
@@ -446,33 +577,47 @@ def builtin(name: str, rate_deg_s: float = 12.0, stop_s: float = 30.0,
                     + ", ".join(BUILTIN) + ", or a schedule YAML file (*.yaml)")
 
 
-def loads(text: str, where: str = "schedule") -> Schedule:
-    """Schedule from YAML text: ``{name: ..., steps: [{axis, angle_deg, rate_deg_s, stop_s}]}``."""
+def loads(text: str, where: str = "schedule", name: str = "custom") -> Schedule:
+    """Schedule from YAML text.
+
+    Format::
+
+        name: my-scheme            # optional (default ``name``)
+        steps:                     # one cycle; must return to the start attitude
+          - {label: "1", axis: +U, angle_deg: 180, rate_deg_s: 12, stop_s: 30}
+          - {axis: +E, angle_deg: 180, rate_deg_s: 12, stop_s: 30, accel_deg_s2: 6}
+
+    ``where`` names the source in error messages (``{where}: steps[1].rate_deg_s: ...``).
+    """
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise UserError(f"{where}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, Mapping) or "steps" not in data:
-        raise UserError(f"{where}: expected a mapping with 'steps' (a list of steps) and "
-                        "optionally 'name'")
+        raise UserError(f"{where}: steps: missing; expected a mapping with 'steps' (a list of "
+                        "steps) and optionally 'name'")
     extra = set(data) - {"name", "steps"}
     if extra:
-        raise UserError(f"{where}: unknown key {sorted(extra)[0]!r}; allowed: name, steps")
+        raise UserError(f"{where}: unknown key {sorted(map(str, extra))[0]!r}; allowed: "
+                        "name, steps")
     steps = data["steps"]
     if not isinstance(steps, list) or not steps:
-        raise UserError(f"{where}.steps: {steps!r} is not allowed; expected a non-empty list")
-    return Schedule.from_steps(str(data.get("name", "custom")), steps, where=f"{where}.steps")
+        raise UserError(f"{where}: steps: {steps!r} is not allowed; expected a non-empty list "
+                        "of steps")
+    return Schedule.from_steps(str(data.get("name") or name), steps, where=where)
 
 
-def load(path: str | Path) -> Schedule:
-    """Schedule from a YAML file (see :func:`loads`)."""
+def load(path: str | Path, where: str | None = None) -> Schedule:
+    """Schedule from a YAML file (see :func:`loads`); its name defaults to the file stem."""
     p = Path(path)
+    where = where or f"schedule file {str(p)!r}"
     try:
         text = p.read_text()
     except OSError as exc:
-        raise UserError(f"schedule file {str(p)!r}: cannot be read ({exc.strerror})") from None
-    return loads(text, where=str(p))
+        raise UserError(f"{where}: cannot be read ({exc.strerror})") from None
+    return loads(text, where=where, name=p.stem)
 
 
 __all__ = ["Step", "Schedule", "GimbalSample", "Pieces", "yuan16", "none", "builtin", "load",
-           "loads", "BUILTIN", "YUAN16_AXES", "PHASE_STOP", "PHASE_TURN"]
+           "loads", "BUILTIN", "YUAN16_AXES", "PHASE_STOP", "PHASE_TURN", "OUTER", "INNER",
+           "JOINT_NAMES", "STEP_KEYS_REQUIRED", "STEP_KEYS_OPTIONAL"]
