@@ -1,0 +1,274 @@
+"""Exact truth increments of the IMU block of the moored RINS (ROS-free).
+
+The vehicle is moored at a site on the rotating WGS-84 Earth (level, at rest), and
+the gimbal turns the IMU block relative to the vehicle as the turntable schedule
+says. The true angular rate of the block and the true specific force it feels are
+
+    omega_ib_b(t) = rot_imu_n(t) omega_ie_n + omega_vi_i(t)          (rad/s)
+    f_b(t)        = rot_imu_n(t) (0, 0, +g)                          (m/s^2)
+
+with ``rot_n_imu = rot_n_vehicle * rot_vehicle_imu(t)``, ``omega_ie_n`` the Earth
+rate in ENU and ``g`` WGS-84 normal gravity with its height term (normal gravity
+already contains the centrifugal acceleration, so the specific force of a body at
+rest is ``-gravity_n``). A real RLG counts angle, so each IMU sample is the
+*integral* of these over its interval ``[t_{k-1}, t_k]`` (delta-theta, delta-v),
+never a rotation vector: coning is the INS's business.
+
+How the integrals are exact
+---------------------------
+The motion comes from :mod:`rins_turntable.schedule` only (``breakpoints``,
+``locate``, ``eval_pieces``): intervals are split at the schedule's piece
+boundaries, so each sub-interval lies in one smooth piece where the block turns
+about a fixed vehicle axis ``a`` by ``theta(tau)`` from the piece's reference
+attitude ``q0``: ``rot_vehicle_imu = R(a, theta) q0``. For any vector ``v``
+fixed in the vehicle frame (Earth rate, gravity),
+
+    rot_imu_vehicle v = q0* [ a (a.v) + (v - a (a.v)) cos(theta) - (a x v) sin(theta) ]
+
+so the integral needs only ``Ic = int cos(theta) dtau`` and ``Is = int sin(theta) dtau``:
+
+* stops: ``theta`` is constant zero, ``Ic = T``, ``Is = 0`` (handled in bulk);
+* constant-rate turns: ``Ic + i Is = T sinc(rate T / 2) exp(i theta_mid)`` in
+  closed form (``theta_mid`` from ``eval_pieces`` at the interval middle);
+* accelerating turns (acceleration-limited profiles): composite Gauss-Legendre
+  on ``theta`` from ``eval_pieces`` at the nodes; ``theta`` is quadratic in time,
+  the integrand entire, and 16 nodes per panel of at most 0.5 rad of turn angle
+  give an error below 1e-30 relative (the remainder term is
+  ``(dtheta)^32 / 32!``-small).
+
+The gimbal's own rate ``omega_vi_i = (q0* a) rate(tau)`` has a rate linear in
+time, so its integral is exactly ``(q0* a) rate(tau_mid) T``.
+
+Lever arm: the IMU is at the rotation centre (no lever arm is modelled; an offset
+``r`` would add ``omega x (omega x r) + alpha x r`` and a Coriolis term to
+``f_b``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rins_common import earth
+from rins_common.jit import njit
+from rins_common.rotation import quat_conj, quat_mul, quat_rotate
+from rins_common.site import Site
+from rins_common.units import NS
+from rins_turntable.schedule import PHASE_TURN, Schedule
+
+#: Gauss-Legendre order per panel for accelerating turn pieces.
+GL_NODES: int = 16
+#: Largest turn angle covered by one Gauss-Legendre panel [rad].
+GL_PANEL_RAD: float = 0.5
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(GL_NODES)
+
+
+@dataclass(frozen=True)
+class TruthState:
+    """Truth of the moored vehicle at N times (what the truth topics carry).
+
+    Attributes
+    ----------
+    t_ns : (N,) int64
+    lat_rad, lon_rad, height_m : float
+        Geodetic position of the site (constant: moored).
+    vel_n : (N, 3)
+        Velocity over the Earth in ENU [m/s] (zero).
+    rot_n_vehicle : (N, 4)
+        Vehicle attitude, quaternion base_link -> ENU.
+    omega_nv_v : (N, 3)
+        Angular rate of the vehicle relative to ENU in base_link [rad/s] (zero).
+    """
+
+    t_ns: NDArray
+    lat_rad: float
+    lon_rad: float
+    height_m: float
+    vel_n: NDArray
+    rot_n_vehicle: NDArray
+    omega_nv_v: NDArray
+
+
+def truth_state(site: Site, t_ns: ArrayLike) -> TruthState:
+    """Position, velocity and vehicle attitude of the moored vehicle at ``t_ns``."""
+    t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+    n = len(t)
+    return TruthState(t_ns=t, lat_rad=site.lat_rad, lon_rad=site.lon_rad,
+                      height_m=site.height_m, vel_n=np.zeros((n, 3)),
+                      rot_n_vehicle=np.broadcast_to(site.rot_n_vehicle, (n, 4)).copy(),
+                      omega_nv_v=np.zeros((n, 3)))
+
+
+def earth_rate_vehicle(site: Site) -> NDArray:
+    """Earth rate in the vehicle frame [rad/s], (3,): ``rot_vehicle_n omega_ie_n``."""
+    return quat_rotate(quat_conj(site.rot_n_vehicle), earth.earth_rate_n(site.lat_rad))
+
+
+def specific_force_vehicle(site: Site) -> NDArray:
+    """Specific force of the moored vehicle in its frame [m/s^2], (3,): ``-gravity``."""
+    return quat_rotate(quat_conj(site.rot_n_vehicle),
+                       -earth.gravity_n(site.lat_rad, site.height_m))
+
+
+class Truth:
+    """Exact truth increments for one schedule and site (precomputed per piece).
+
+    Parameters
+    ----------
+    schedule : Schedule
+        The turntable schedule (the one source of truth for the motion).
+    site : Site
+        Where the vehicle is moored.
+    """
+
+    def __init__(self, schedule: Schedule, site: Site):
+        self.schedule = schedule
+        self.site = site
+        p = schedule.pieces
+        q0_inv = quat_conj(p.q_turn0)                          # (P, 4): vehicle -> IMU at theta=0
+        a = p.axis_v                                           # (P, 3) unit turn axes (vehicle)
+        self._axis_i = quat_rotate(q0_inv, a)                  # turn axis in IMU axes (constant)
+        self._is_turn = np.asarray(p.phase) == PHASE_TURN
+        self._accel = np.asarray(p.accel, dtype=float) != 0.0
+        # (P, 4, 3): rows multiply T, Ic, Is and the gimbal angle increment
+        self._cw = self._coefficients(q0_inv, a, earth_rate_vehicle(site), self._axis_i)
+        self._cf = self._coefficients(q0_inv, a, specific_force_vehicle(site),
+                                      np.zeros_like(a))
+
+    def _coefficients(self, q0_inv: NDArray, a: NDArray, v: NDArray, gimbal: NDArray
+                      ) -> NDArray:
+        """Per piece, the IMU-frame vectors multiplying ``T``, ``Ic``, ``Is``, ``dtheta``.
+
+        At stops the first two are replaced by their sum over ``T`` (theta = 0 there):
+        the whole vector ``q0* v`` rotated once, so a stop is a single product.
+        """
+        v = np.broadcast_to(v, a.shape)
+        par = a * np.sum(a * v, axis=-1, keepdims=True)
+        c_par = quat_rotate(q0_inv, par)
+        c_cos = quat_rotate(q0_inv, v - par)
+        c_sin = quat_rotate(q0_inv, -np.cross(a, v))
+        stop = ~self._is_turn
+        c_par[stop] = quat_rotate(q0_inv[stop], v[stop])
+        c_cos[stop] = 0.0
+        c_sin[stop] = 0.0
+        return np.ascontiguousarray(np.stack([c_par, c_cos, c_sin, gimbal], axis=1))
+
+    def increments(self, t_ns: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Exact ``(dtheta_b, dv_b)`` over the intervals ``[t_ns[i], t_ns[i+1]]``.
+
+        Parameters
+        ----------
+        t_ns : (N+1,) int64
+            Increasing interval boundaries [ns] (e.g. :func:`sample_times_ns`).
+
+        Returns
+        -------
+        dtheta_b : (N, 3)
+            Integral of ``omega_ib_b`` over each interval [rad], IMU block axes.
+        dv_b : (N, 3)
+            Integral of ``f_b`` over each interval [m/s], IMU block axes.
+        """
+        t = np.asarray(t_ns, dtype=np.int64)
+        if t.ndim != 1 or len(t) < 1:
+            raise ValueError("t_ns must be a 1-D array of N+1 interval boundaries")
+        if len(t) == 1:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("t_ns must be strictly increasing")
+        bps = self.schedule.breakpoints(int(t[0]), int(t[-1]))
+        if len(bps):
+            pos = np.searchsorted(t, bps)          # t[pos - 1] < bps <= t[pos]
+            new = t[pos] != bps                    # a boundary on a stamp needs no split
+            bps, pos = bps[new], pos[new]
+        if len(bps):
+            grid = np.insert(t, pos, bps)
+            dth, dv = self._smooth(grid)
+            starts = np.searchsorted(grid, t[:-1])
+            return np.add.reduceat(dth, starts, axis=0), np.add.reduceat(dv, starts, axis=0)
+        return self._smooth(t)
+
+    def _smooth(self, grid: NDArray) -> tuple[NDArray, NDArray]:
+        """Increments over sub-intervals that each lie within one schedule piece."""
+        span_ns = np.diff(grid)
+        T = span_ns / NS                                       # (M,) s
+        _, idx, tau_a = self.schedule.locate(grid[:-1])
+        # stops (the bulk): theta = 0 so Ic = T, Is = 0 and no gimbal rate
+        ic = T.copy()
+        is_ = np.zeros_like(T)
+        gimbal = np.zeros_like(T)
+        turn = np.nonzero(self._is_turn[idx])[0]
+        if len(turn):
+            it = idx[turn]
+            Tt = T[turn]
+            tau_mid = tau_a[turn] + 0.5 * Tt
+            theta_mid, rate_mid, _ = self.schedule.eval_pieces(it, tau_mid)
+            # constant-rate closed form: Ic + i Is = T sinc(rate T / 2) e^{i theta_mid}
+            k = Tt * np.sinc(rate_mid * Tt / (2.0 * np.pi))
+            ict = k * np.cos(theta_mid)
+            ist = k * np.sin(theta_mid)
+            acc = np.nonzero(self._accel[it])[0]
+            if len(acc):
+                ict[acc], ist[acc] = self._gauss_legendre(it[acc], tau_a[turn][acc], Tt[acc])
+            ic[turn] = ict
+            is_[turn] = ist
+            gimbal[turn] = rate_mid * Tt      # exact: the rate is linear in time
+        dth = np.empty((len(T), 3))
+        dv = np.empty((len(T), 3))
+        _combine(idx, T, ic, is_, gimbal, self._cw, self._cf, dth, dv)
+        return dth, dv
+
+    def _gauss_legendre(self, idx: NDArray, tau_a: NDArray, T: NDArray
+                        ) -> tuple[NDArray, NDArray]:
+        """``int cos(theta)``, ``int sin(theta)`` over ``[tau_a, tau_a + T]`` per piece."""
+        _, rate_a, _ = self.schedule.eval_pieces(idx, tau_a)
+        _, rate_b, _ = self.schedule.eval_pieces(idx, tau_a + T)
+        sweep = np.max(np.maximum(np.abs(rate_a), np.abs(rate_b)) * T)
+        panels = max(1, int(np.ceil(sweep / GL_PANEL_RAD)))
+        # node offsets within [0, 1] for `panels` equal panels, and their weights
+        edges = np.arange(panels)[:, None]
+        u = ((edges + 0.5 * (_GL_X[None, :] + 1.0)) / panels).ravel()
+        w = np.tile(_GL_W, panels) / (2.0 * panels)
+        tau = tau_a[:, None] + T[:, None] * u[None, :]
+        theta, _, _ = self.schedule.eval_pieces(np.repeat(idx, len(u)).reshape(tau.shape), tau)
+        ic = T * (np.cos(theta) @ w)
+        is_ = T * (np.sin(theta) @ w)
+        return ic, is_
+
+
+@njit
+def _combine(idx: NDArray, T: NDArray, ic: NDArray, is_: NDArray, gimbal: NDArray,
+             cw: NDArray, cf: NDArray, dth: NDArray, dv: NDArray) -> None:
+    """``dth[m] = cw[p] . (T, Ic, Is, dtheta)`` and the same for ``dv`` (p = idx[m]).
+
+    Pure linear combination of the per-piece vectors (no physics here): one pass
+    instead of a dozen temporary (M, 3) arrays.
+    """
+    for m in range(len(idx)):
+        p = idx[m]
+        s0, s1, s2, s3 = T[m], ic[m], is_[m], gimbal[m]
+        for j in range(3):
+            dth[m, j] = cw[p, 0, j] * s0 + cw[p, 1, j] * s1 + cw[p, 2, j] * s2 + cw[p, 3, j] * s3
+            dv[m, j] = cf[p, 0, j] * s0 + cf[p, 1, j] * s1 + cf[p, 2, j] * s2 + cf[p, 3, j] * s3
+
+
+def truth_increments(schedule: Schedule, site: Site, t_ns: ArrayLike
+                     ) -> tuple[NDArray, NDArray]:
+    """Exact truth increments over ``[t_ns[i], t_ns[i+1]]`` (see :class:`Truth`).
+
+    Returns ``(dtheta_b (N, 3) rad, dv_b (N, 3) m/s)`` in IMU block axes. Build a
+    :class:`Truth` once when calling this repeatedly (the per-piece tables are
+    then computed once).
+    """
+    return Truth(schedule, site).increments(t_ns)
+
+
+def rot_n_imu(schedule: Schedule, site: Site, t_ns: ArrayLike) -> NDArray:
+    """True attitude of the IMU block, quaternion IMU -> ENU, (N, 4)."""
+    q_vi = schedule.rot_vehicle_imu(t_ns)
+    return quat_mul(np.broadcast_to(site.rot_n_vehicle, q_vi.shape), q_vi)
+
+
+__all__ = ["Truth", "TruthState", "truth_increments", "truth_state", "rot_n_imu",
+           "earth_rate_vehicle", "specific_force_vehicle"]
