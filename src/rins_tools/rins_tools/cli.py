@@ -1,0 +1,169 @@
+"""The ``./rins`` command line: argument parsing and dispatch to the subcommands.
+
+Every subcommand ``NAME`` is implemented by ``cmd_NAME(args) -> int`` in the module
+``rins_tools.commands.NAME``, imported only when that subcommand runs. The exit status
+is the contract's: 0 success, 2 bad input (:class:`rins_common.errors.UserError`, printed
+as one line without a traceback), 1 a failure while running.
+
+What a ``cmd_<name>(args)`` receives (``argparse.Namespace``):
+
+* scenario options (run, batch, analyze): ``args.scenario`` (str | None),
+  ``args.duration`` (str | None, unparsed), ``args.overrides`` (list of "KEY=VALUE");
+* run: ``args.speed`` (str | None: a number or "max"), ``args.bag``, ``args.no_record``,
+  ``args.json``;  batch: ``args.json``, ``args.out``;
+* replay: ``args.bag`` (the input BAG), ``args.speed``, ``args.overrides``,
+  ``args.out_bag`` (its ``--bag DIR``), ``args.json``;
+* analyze: ``args.out``;  report: ``args.bag``, ``args.out``, ``args.json``;
+* every command: ``args.command`` and ``args.extra`` (unknown options; only ``test`` gets any).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+from typing import Callable, Sequence
+
+from rins_common.errors import UserError
+
+PROG = "rins"
+
+EPILOG = ("Exit status: 0 success, 2 bad input (the message names the key, value and what "
+          "is allowed), 1 a failure while running.")
+
+DURATION_HELP = ("simulated duration: 90s, 30min, 2h, 14d or plain seconds "
+                 "(default: the scenario's duration_s)")
+
+
+def _add_scenario_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("scenario options")
+    group.add_argument("--scenario", metavar="NAME|FILE.yaml", default=None,
+                       help="built-in scenario name (see './rins scenarios') or a YAML file "
+                            "(default: the default scenario)")
+    group.add_argument("--duration", metavar="DUR", default=None, help=DURATION_HELP)
+    group.add_argument("--set", metavar="KEY=VALUE", action="append", default=[],
+                       dest="overrides",
+                       help="override a dotted scenario key, VALUE parsed as YAML, e.g. "
+                            "--set imu.gyro.bias_deg_h=[0.01,0,0] (repeatable)")
+
+
+def _add_speed(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--speed", metavar="X|max", default=None,
+                        help="pace simulated time at X times real time, or 'max' to run as "
+                             "fast as the slowest node allows, losing nothing")
+
+
+def _add_json(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", metavar="FILE", default=None,
+                        help="also write the summary as JSON to FILE")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The complete argument parser (also used by the tests and the README)."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="rins: a dual-axis rotational INS emulated as a ROS 2 Jazzy node suite. "
+                    "Sets itself up on first use (virtual environment, wheels, colcon build).",
+        epilog=EPILOG)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("run", help="run a scenario through the ROS node graph, record a bag",
+                       description="Start every node as its own process on one ROS domain "
+                                   "($ROS_DOMAIN_ID if set, else a free private one), drive "
+                                   "simulated time, record every topic to an MCAP bag under "
+                                   "bags/, and print a summary.", epilog=EPILOG)
+    _add_scenario_options(p)
+    _add_speed(p)
+    p.add_argument("--bag", metavar="DIR", default=None,
+                   help="bag directory to write (must not exist; default: bags/<scenario>-<time>)")
+    p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    _add_json(p)
+
+    p = sub.add_parser("batch", help="run a scenario with the same core code, no middleware",
+                       description="Run the scenario in one process without ROS, for long runs "
+                                   "and studies; the same numbers as 'run' to float rounding.",
+                       epilog=EPILOG)
+    _add_scenario_options(p)
+    _add_json(p)
+    p.add_argument("--out", metavar="DIR", default=None, help="write plots and data to DIR")
+
+    p = sub.add_parser("replay", help="feed a recorded bag into a fresh INS node",
+                       description="Feed a bag's IMU, gimbal (and truth) topics into a fresh "
+                                   "INS node, optionally with changed INS settings.",
+                       epilog=EPILOG)
+    p.add_argument("bag", metavar="BAG", help="bag directory recorded by 'run'")
+    _add_speed(p)
+    p.add_argument("--set", metavar="ins.KEY=VALUE", action="append", default=[],
+                   dest="overrides", help="override an INS key, VALUE parsed as YAML (repeatable)")
+    p.add_argument("--bag", metavar="DIR", default=None, dest="out_bag",
+                   help="record the replay to this bag directory (must not exist)")
+    _add_json(p)
+
+    p = sub.add_parser("analyze", help="compare the analytic error model with the simulation",
+                       description="Evaluate the analytic error model (the paper's equations "
+                                   "and the linear error model) beside the simulation and "
+                                   "write the comparison plots.", epilog=EPILOG)
+    _add_scenario_options(p)
+    p.add_argument("--out", metavar="DIR", default=None, help="directory for the plots")
+
+    p = sub.add_parser("report", help="turn a bag into plots and the summary",
+                       description="Read a bag recorded by 'run' or 'replay' and write plots "
+                                   "and the same summary.", epilog=EPILOG)
+    p.add_argument("bag", metavar="BAG", help="bag directory")
+    p.add_argument("--out", metavar="DIR", default=None, help="directory for the plots")
+    _add_json(p)
+
+    sub.add_parser("scenarios", help="list the built-in scenarios, one line each",
+                   description="List the built-in scenarios with one line each.", epilog=EPILOG)
+
+    p = sub.add_parser("test", help="run the whole test suite (pytest)",
+                       description="Run the unit tests of every package and the end-to-end "
+                                   "tests in tests/ with pytest and the repository's pytest.ini. "
+                                   "Arguments not known here are passed to pytest "
+                                   "(e.g. -k NAME, -x, -m slow, --co).", epilog=EPILOG)
+    return parser
+
+
+def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
+    for action in parser._actions:  # argparse keeps the subparsers only here
+        if isinstance(action, argparse._SubParsersAction):
+            return action.choices.get(command, parser)
+    return parser
+
+
+def _resolve(command: str) -> Callable[[argparse.Namespace], int] | None:
+    """Return ``cmd_<command>`` of ``rins_tools.commands.<command>``, or None when that
+    module does not exist yet. Errors inside an existing module propagate."""
+    module_name = f"rins_tools.commands.{command}"
+    if importlib.util.find_spec(module_name) is None:
+        return None
+    module = importlib.import_module(module_name)
+    func = getattr(module, f"cmd_{command}", None)
+    if func is None:
+        raise AttributeError(f"{module_name} defines no cmd_{command}(args)")
+    return func
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``./rins`` (and the ``rins`` console script)."""
+    parser = build_parser()
+    args, extra = parser.parse_known_args(list(sys.argv[1:] if argv is None else argv))
+    if extra and args.command != "test":  # only `test` passes unknown options on (to pytest)
+        _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
+    args.extra = extra
+    func = _resolve(args.command)
+    if func is None:
+        print(f"{PROG}: '{args.command}' is not implemented yet", file=sys.stderr)
+        return 1
+    try:
+        return int(func(args) or 0)
+    except UserError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
