@@ -122,3 +122,29 @@ def schuler_period_s(lat_rad: float = 0.0, height_m: float = 0.0) -> float:
     rm_h, rn_h = principal_radii(lat_rad, height_m)
     r = float(np.sqrt(rm_h * rn_h))
     return float(2.0 * np.pi * np.sqrt(r / normal_gravity(lat_rad, height_m)))
+
+
+# ---------------------------------------------------------------------------
+# Scalar forms for compiled sequential kernels (numba): the same formulas as
+# principal_radii and normal_gravity above, on one latitude at a time.
+
+from .jit import njit  # noqa: E402
+
+
+@njit
+def principal_radii_s(lat_rad: float, height_m: float) -> tuple[float, float]:
+    """Scalar :func:`principal_radii`: ``(M + h, N + h)`` [m]."""
+    sin_lat = np.sin(lat_rad)
+    w2 = 1.0 - E2 * sin_lat * sin_lat
+    rn = A / np.sqrt(w2)
+    rm = rn * (1.0 - E2) / w2
+    return rm + height_m, rn + height_m
+
+
+@njit
+def normal_gravity_s(lat_rad: float, height_m: float) -> float:
+    """Scalar :func:`normal_gravity` [m/s^2]."""
+    sin2 = np.sin(lat_rad) ** 2
+    g0 = GAMMA_E * (1.0 + K_SOMIGLIANA * sin2) / np.sqrt(1.0 - E2 * sin2)
+    h = height_m
+    return g0 * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * sin2) * h + 3.0 * h * h / A**2)
