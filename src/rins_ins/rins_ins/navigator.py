@@ -1,0 +1,267 @@
+"""Un-rotation by the gimbal angles, and the navigator the node and the batch engine call.
+
+ROS-free. :class:`Navigator` wraps :class:`~rins_ins.strapdown.Strapdown` for either
+navigated frame and returns the vehicle solution at the output stamps.
+
+Un-rotation (frames: n = ENU, v = vehicle ``base_link``, b = IMU block ``rins_imu``;
+``q_vb = rot_vehicle_imu`` from the gimbal angles):
+
+* attitude: ``rot_n_vehicle = rot_n_imu * rot_vehicle_imu^-1``                     (U1)
+* measurements: the vehicle's inertial rate is the block's minus the gimbal's,
+  resolved in the vehicle frame, ``omega_iv_v = q_vb (omega_ib_b - omega_vb_b)``;
+  the specific force ``f_v = q_vb f_b``. Over a sample interval, with
+  ``r = rotvec(q_vb(k-1)^-1 q_vb(k))`` the gimbal's rotation in block axes and the
+  mid-interval gimbal attitude ``q_m = q_vb(k-1) exp(r / 2)``:
+
+      dtheta_v = S_r q_m (dtheta_b - r),     dv_v = S_r q_m dv_b               (U2)
+
+  where ``S_r`` divides the components perpendicular to the turn axis ``q_m r`` by
+  ``sinc(|r| / 2)`` (``sinc x = sin x / x``): the mean over the interval of a
+  vector turning at a constant rate is shortened by exactly that factor, so (U2)
+  is exact for a constant-rate turn about a fixed axis (the gimbal's pieces) when
+  the angles are exact. The interval means ``dtheta_v / dt`` and ``dv_v / dt`` are
+  what ``/rins/ins/imu`` carries, and what ``nav_frame: vehicle`` navigates from.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Union
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rins_common.rotation import (IDENTITY, quat_conj, quat_from_rotvec, quat_mul,
+                                  quat_normalize, quat_rotate, quat_to_rotvec)
+from rins_common.site import Site
+from rins_common.units import NS
+
+from .config import NAV_FRAME_BLOCK, InsConfig
+from .strapdown import NavOutputs, Strapdown, initial_state, output_times_ns
+
+#: Gimbal attitudes: an (N, 4) array of ``rot_vehicle_imu`` at the sample stamps, or a
+#: function of int64 stamps returning (M, 4) (e.g. ``Schedule.rot_vehicle_imu``).
+GimbalSource = Union[NDArray, Callable[[NDArray], NDArray]]
+
+
+def vehicle_attitude(rot_n_imu: ArrayLike, rot_vehicle_imu: ArrayLike) -> NDArray:
+    """``rot_n_vehicle = rot_n_imu * rot_vehicle_imu^-1`` (U1), shapes (..., 4)."""
+    return quat_mul(rot_n_imu, quat_conj(rot_vehicle_imu))
+
+
+def gimbal_interval(rot_vehicle_imu_a: ArrayLike, rot_vehicle_imu_b: ArrayLike
+                    ) -> tuple[NDArray, NDArray]:
+    """Gimbal rotation over intervals and the mid-interval gimbal attitude.
+
+    Returns
+    -------
+    r_b : (..., 3)
+        ``rotvec(q_a^-1 q_b)`` [rad]: the block's rotation relative to the vehicle, in
+        block axes (the same in the axes of either end for a fixed-axis turn).
+    rot_vehicle_imu_mid : (..., 4)
+        ``q_a exp(r_b / 2)``.
+    """
+    qa = np.asarray(rot_vehicle_imu_a, dtype=float)
+    r = quat_to_rotvec(quat_mul(quat_conj(qa), rot_vehicle_imu_b))
+    return r, quat_mul(qa, quat_from_rotvec(0.5 * r))
+
+
+def slerp(q_a: ArrayLike, q_b: ArrayLike, frac: ArrayLike) -> NDArray:
+    """Spherical interpolation ``q_a exp(frac rotvec(q_a^-1 q_b))``, shapes (..., 4)."""
+    qa = np.asarray(q_a, dtype=float)
+    r = quat_to_rotvec(quat_mul(quat_conj(qa), q_b))
+    return quat_mul(qa, quat_from_rotvec(np.asarray(frac, dtype=float)[..., None] * r))
+
+
+def _mean_correction(v: NDArray, axis: NDArray, angle: NDArray) -> NDArray:
+    """Divide the components of ``v`` perpendicular to ``axis`` by sinc(angle / 2)."""
+    par = axis * np.sum(axis * v, axis=-1, keepdims=True)
+    # np.sinc(x) = sin(pi x) / (pi x); the argument is angle / 2 / pi
+    s = np.sinc(angle / (2.0 * np.pi))
+    return par + (v - par) / s[..., None]
+
+
+def unrotate_increments(dtheta_b: ArrayLike, dv_b: ArrayLike, rot_vehicle_imu_a: ArrayLike,
+                        rot_vehicle_imu_b: ArrayLike) -> tuple[NDArray, NDArray]:
+    """Block increments to vehicle increments with the gimbal motion removed (U2).
+
+    Parameters
+    ----------
+    dtheta_b, dv_b : (N, 3)
+        Block increments over the intervals [rad], [m/s] (IMU axes).
+    rot_vehicle_imu_a, rot_vehicle_imu_b : (N, 4)
+        Gimbal attitude at the start and the end of each interval.
+
+    Returns
+    -------
+    dtheta_v, dv_v : (N, 3)
+        The vehicle's inertial angle increment and specific-force increment in
+        base_link axes [rad], [m/s].
+    """
+    r, q_mid = gimbal_interval(rot_vehicle_imu_a, rot_vehicle_imu_b)
+    angle = np.linalg.norm(r, axis=-1)
+    safe = np.where(angle > 0.0, angle, 1.0)
+    axis_v = quat_rotate(q_mid, r / safe[..., None])
+    dth_v = quat_rotate(q_mid, np.asarray(dtheta_b, dtype=float) - r)
+    dv_v = quat_rotate(q_mid, np.asarray(dv_b, dtype=float))
+    return _mean_correction(dth_v, axis_v, angle), _mean_correction(dv_v, axis_v, angle)
+
+
+@dataclass(frozen=True)
+class NavSolution:
+    """The vehicle solution at M output stamps (what the INS outputs carry).
+
+    Attributes
+    ----------
+    t_ns : (M,) int64
+        Output stamps [ns].
+    lat_rad, lon_rad, height_m : (M,)
+        Geodetic position (WGS-84) [rad, rad, m].
+    vel_n : (M, 3)
+        ENU velocity [m/s].
+    rot_n_vehicle : (M, 4)
+        Vehicle attitude base_link -> ENU (un-rotated).
+    rot_n_imu : (M, 4)
+        IMU block attitude rins_imu -> ENU.
+    rot_vehicle_imu : (M, 4)
+        Gimbal attitude used at the stamp.
+    omega_iv_v : (M, 3)
+        Un-rotated angular rate, interval mean of the sample at the stamp [rad/s], base_link.
+    f_v : (M, 3)
+        Un-rotated specific force, interval mean of the sample at the stamp [m/s^2].
+    """
+
+    t_ns: NDArray
+    lat_rad: NDArray
+    lon_rad: NDArray
+    height_m: NDArray
+    vel_n: NDArray
+    rot_n_vehicle: NDArray
+    rot_n_imu: NDArray
+    rot_vehicle_imu: NDArray
+    omega_iv_v: NDArray
+    f_v: NDArray
+
+    def __len__(self) -> int:
+        return len(self.t_ns)
+
+
+class Navigator:
+    """Strapdown navigation of the rotational INS with un-rotated outputs.
+
+    Parameters
+    ----------
+    site : Site
+        The moored site: initial truth and the height reference of ``vertical: hold``.
+    config : InsConfig
+        ``nav_frame``, ``vertical``, ``output_rate_hz`` and the initial errors.
+    t0_ns : int
+        Start time [ns] (0 for a run; the gimbal is at zero then).
+    rot_vehicle_imu0 : (4,) array_like
+        Gimbal attitude at ``t0_ns``.
+
+    Notes
+    -----
+    Chunking invariance: any split of the sample stream gives bit-identical results
+    (the strapdown kernel carries its state; the un-rotation is per sample, with the
+    last gimbal attitude of a chunk carried to the next).
+    """
+
+    def __init__(self, site: Site, config: InsConfig, t0_ns: int = 0,
+                 rot_vehicle_imu0: ArrayLike = IDENTITY):
+        self.site = site
+        self.config = config
+        self.block = config.nav_frame == NAV_FRAME_BLOCK
+        self.core = Strapdown(initial_state(site, config, rot_vehicle_imu0, t0_ns), config,
+                              height_ref_m=site.height_m)
+        self._q_prev = quat_normalize(np.asarray(rot_vehicle_imu0, dtype=float))
+        self._t_ns = int(t0_ns)
+
+    def reset(self, t0_ns: int, rot_vehicle_imu0: ArrayLike = IDENTITY) -> None:
+        """Restart from the initial state at ``t0_ns`` (e.g. after a clock jump)."""
+        self.core = Strapdown(initial_state(self.site, self.config, rot_vehicle_imu0, t0_ns),
+                              self.config, height_ref_m=self.site.height_m)
+        self._q_prev = quat_normalize(np.asarray(rot_vehicle_imu0, dtype=float))
+        self._t_ns = int(t0_ns)
+
+    @property
+    def t_ns(self) -> int:
+        """Time of the current state [ns]."""
+        return self._t_ns
+
+    def update(self, t_ns: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike,
+               rot_vehicle_imu: GimbalSource) -> NavSolution:
+        """Navigate N block samples; return the vehicle solution at the output stamps.
+
+        Parameters
+        ----------
+        t_ns : (N+1,) int64
+            Interval boundaries [ns], ``t_ns[0]`` = the current time.
+        dtheta_b, dv_b : (N, 3)
+            Measured block increments [rad], [m/s] (IMU axes).
+        rot_vehicle_imu : (N, 4) array or callable
+            Gimbal attitude at ``t_ns[1:]`` (the reported angles), or a function of
+            stamps giving it (evaluated only where needed: at the output stamps in
+            block mode, at every stamp in vehicle mode).
+        """
+        t = np.ascontiguousarray(t_ns, dtype=np.int64)
+        dth = np.asarray(dtheta_b, dtype=float).reshape(-1, 3)
+        dv = np.asarray(dv_b, dtype=float).reshape(-1, 3)
+        n = len(dth)
+        if len(t) != n + 1:
+            raise ValueError(f"t_ns needs N+1 = {n + 1} boundaries, got {len(t)}")
+        if n == 0:
+            return _empty_solution()
+        fn = rot_vehicle_imu if callable(rot_vehicle_imu) else None
+        if fn is None:
+            q_all = quat_normalize(np.asarray(rot_vehicle_imu, dtype=float).reshape(n, 4))
+        else:
+            # block mode needs the gimbal only at the output samples
+            q_all = None if self.block else quat_normalize(fn(t[1:]))
+        out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))
+        if self.block:
+            o = self.core.update(t, dth, dv, out_t)
+        else:
+            q_a_all = np.concatenate([self._q_prev[None, :], q_all[:-1]])
+            dth_v, dv_v = unrotate_increments(dth, dv, q_a_all, q_all)
+            o = self.core.update(t, dth_v, dv_v, out_t)
+        k = o.sample
+        # gimbal at both ends of each output's sample interval, and at the stamp
+        if q_all is not None:
+            qa = np.concatenate([self._q_prev[None, :], q_all[:-1]])[k]
+            qb = q_all[k]
+            q_end = q_all[-1]
+        else:
+            qa = quat_normalize(fn(t[k]))
+            qa[k == 0] = self._q_prev           # the carried attitude at t_ns[0]
+            qb = quat_normalize(fn(t[k + 1]))
+            q_end = quat_normalize(fn(t[-1:]))[0]
+        if fn is not None:
+            q_out = quat_normalize(fn(o.t_ns))  # exact at any stamp
+        else:
+            # a stamp inside an interval: the gimbal turns about a fixed axis there
+            q_out = np.where((o.frac == 1.0)[:, None], qb, slerp(qa, qb, o.frac))
+        dt_s = (t[k + 1] - t[k]) / NS
+        w_v, f_v = unrotate_increments(dth[k], dv[k], qa, qb)
+        if self.block:
+            rot_n_imu = o.rot_n_b
+            rot_n_vehicle = vehicle_attitude(o.rot_n_b, q_out)
+        else:
+            rot_n_vehicle = o.rot_n_b
+            rot_n_imu = quat_mul(o.rot_n_b, q_out)
+        self._q_prev = q_end
+        self._t_ns = int(t[-1])
+        return NavSolution(t_ns=o.t_ns, lat_rad=o.lat_rad, lon_rad=o.lon_rad,
+                           height_m=o.height_m, vel_n=o.vel_n, rot_n_vehicle=rot_n_vehicle,
+                           rot_n_imu=rot_n_imu, rot_vehicle_imu=q_out,
+                           omega_iv_v=w_v / dt_s[:, None], f_v=f_v / dt_s[:, None])
+
+
+def _empty_solution() -> NavSolution:
+    z1, z3, z4 = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4))
+    return NavSolution(t_ns=np.zeros(0, dtype=np.int64), lat_rad=z1, lon_rad=z1, height_m=z1,
+                       vel_n=z3, rot_n_vehicle=z4, rot_n_imu=z4, rot_vehicle_imu=z4,
+                       omega_iv_v=z3, f_v=z3)
+
+
+__all__ = ["Navigator", "NavSolution", "GimbalSource", "vehicle_attitude",
+           "unrotate_increments", "gimbal_interval", "slerp"]

@@ -1,0 +1,469 @@
+"""Strapdown mechanization in geodetic latitude, longitude and height on WGS-84 (ROS-free).
+
+Chunk-oriented: :class:`Strapdown` carries every piece of state between calls
+(position, velocity, attitude and the previous increments used by the coning and
+sculling terms), so the result does not depend on how the samples are chunked. The
+sequential inner loop is one compiled kernel (:func:`rins_common.jit.njit`; set
+``RINS_NO_JIT=1`` for the interpreted reference).
+
+Frames and symbols
+------------------
+* ``n``: local-level ENU at the current position; ``b``: the frame being navigated,
+  either the IMU block ``rins_imu`` (``ins.nav_frame: block``) or the vehicle
+  ``base_link`` (``ins.nav_frame: vehicle``, from un-rotated increments).
+* ``q_nb`` (``rot_n_b``): quaternion b -> n, scalar last (:mod:`rins_common.rotation`).
+* Sample k covers ``[t_{k-1}, t_k]``, ``dt = t_k - t_{k-1}``; ``dtheta_k`` and
+  ``dv_k`` are the integrals of the measured angular rate and specific force over it
+  (what an RLG/accelerometer pulse counter delivers), in b axes.
+
+Equations (one update per sample, k-1 -> k)
+-------------------------------------------
+Earth model at the position of k-1 (``rins_common.earth``):
+``M + h, N + h`` principal radii, ``g`` normal gravity, and
+
+    omega_ie_n = (0, W cos L, W sin L)                                      (S1)
+    omega_en_n = (-vN / (M + h), vE / (N + h), vE tan L / (N + h))          (S2)
+    zeta       = (omega_ie_n + omega_en_n) dt                               (S3)
+
+Attitude, rotation vector with two-sample (previous-sample) coning correction:
+
+    phi_k = dtheta_k + dtheta_{k-1} x dtheta_k / 12                         (S4)
+    q_nb(k) = exp(-zeta) * q_nb(k-1) * exp(phi_k)                           (S5)
+
+Velocity, with the rotation and sculling compensation of the specific-force
+increment resolved in b(k-1), then in n(k-1), then rotated to n(k) to first order:
+
+    dv_rot  = dtheta_k x dv_k / 2 + dtheta_k x (dtheta_k x dv_k) / 6        (S6)
+    dv_scul = (dtheta_{k-1} x dv_k + dv_{k-1} x dtheta_k) / 12              (S7)
+    dv_sf_n = (I - [zeta x] / 2) C_nb(k-1) (dv_k + dv_rot + dv_scul)        (S8)
+    v(k) = v(k-1) + dv_sf_n + (g_n - (2 omega_ie_n + omega_en_n) x v(k-1)) dt   (S9)
+
+with ``g_n = (0, 0, -g)``. The second term of (S6) is the second-order part of
+the rotation correction (Savage 1998): without it a block turning at 12 deg/s
+about a horizontal axis sees a specific-force scale error of ``theta^2 / 6``
+(7e-7 g at 100 Hz) along gravity. Position, trapezoidal in velocity:
+
+    L(k) = L(k-1) + (vN(k-1) + vN(k)) dt / (2 (M + h))                      (S10)
+    l(k) = l(k-1) + (vE(k-1) + vE(k)) dt / (2 (N + h) cos L)                (S11)
+    h(k) = h(k-1) + (vU(k-1) + vU(k)) dt / 2    (vertical: free)            (S12)
+
+Vertical channel: ``ins.vertical: hold`` (default) sets ``h = height_ref_m`` and
+``vU = 0`` after every update, the way a moored ship's INS is aided by its known
+height (sea level). ``free`` integrates (S12); it is unstable (the gravity
+gradient ``2 g / R`` gives a divergence time constant ``sqrt(R / 2g)`` of about
+570 s), so free-inertial height is only meaningful for minutes.
+
+Outputs: the state at the output stamps (``ins.output_rate_hz``), decimated inside
+the kernel. An output stamp that falls inside a sample interval is interpolated
+linearly (position, velocity) and by normalised linear blend (attitude) between
+the states at the interval's ends; a stamp on a sample stamp is copied exactly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rins_common import earth
+from rins_common.earth import OMEGA_IE, normal_gravity_s, principal_radii_s
+from rins_common.jit import njit
+from rins_common.rotation import (IDENTITY, qmul_s, qnormalize_s, qrotate_s, qrotvec_s,
+                                  quat_from_rotvec, quat_mul)
+from rins_common.site import Site
+from rins_common.units import ARCSEC, NS
+from rins_imu_sim.timing import sample_times_ns
+
+from .config import InsConfig
+
+# Layout of the packed state vector carried between kernel calls.
+_LAT, _LON, _H = 0, 1, 2
+_VEL = 3          # 3..5  vel_n (E, N, U) [m/s]
+_Q = 6            # 6..9  q_nb (x, y, z, w)
+_PDTH = 10        # 10..12 previous dtheta [rad]
+_PDV = 13         # 13..15 previous dv [m/s]
+_HAS_PREV = 16    # 1.0 once a previous sample exists
+_NSTATE = 17
+
+
+@dataclass(frozen=True)
+class NavState:
+    """Navigation state at one instant.
+
+    Attributes
+    ----------
+    t_ns : int
+        Time [ns] of simulated time.
+    lat_rad, lon_rad, height_m : float
+        Geodetic latitude, longitude [rad] and height above the ellipsoid [m] (WGS-84).
+    vel_n : (3,) ndarray
+        Velocity over the Earth in ENU [m/s].
+    rot_n_b : (4,) ndarray
+        Attitude quaternion b -> ENU of the navigated frame (block or vehicle).
+    """
+
+    t_ns: int
+    lat_rad: float
+    lon_rad: float
+    height_m: float
+    vel_n: NDArray = field(default_factory=lambda: np.zeros(3))
+    rot_n_b: NDArray = field(default_factory=lambda: IDENTITY.copy())
+
+
+@dataclass(frozen=True)
+class NavOutputs:
+    """Navigation state at M output stamps.
+
+    Attributes
+    ----------
+    t_ns : (M,) int64
+        Output stamps [ns].
+    lat_rad, lon_rad, height_m : (M,)
+        Geodetic position [rad, rad, m].
+    vel_n : (M, 3)
+        ENU velocity [m/s].
+    rot_n_b : (M, 4)
+        Attitude quaternion b -> ENU of the navigated frame.
+    sample : (M,) int64
+        Index, within the chunk, of the sample whose interval ``(t_ns[i], t_ns[i+1]]``
+        contains the stamp.
+    frac : (M,) float
+        Position of the stamp in that interval (1.0 on the sample stamp itself).
+    """
+
+    t_ns: NDArray
+    lat_rad: NDArray
+    lon_rad: NDArray
+    height_m: NDArray
+    vel_n: NDArray
+    rot_n_b: NDArray
+    sample: NDArray
+    frac: NDArray
+
+    def __len__(self) -> int:
+        return len(self.t_ns)
+
+
+def initial_state(site: Site, config: InsConfig, rot_vehicle_imu0: ArrayLike = IDENTITY,
+                  t0_ns: int = 0) -> NavState:
+    """Initial state from truth (the moored site) plus the configured initial errors.
+
+    Truth: the site's position, zero velocity, ``rot_n_vehicle`` of the site and the
+    gimbal at ``rot_vehicle_imu0`` (identity at t = 0: every schedule starts at zero).
+
+    Parameters
+    ----------
+    site : Site
+        The moored vehicle's site.
+    config : InsConfig
+        ``nav_frame`` selects the navigated frame; ``initial_*_error_*`` the errors:
+        attitude as small ENU rotation angles ``psi`` with ``q_est = exp(psi) q_true``
+        (the convention of :func:`rins_common.rotation.small_angle_error`), velocity
+        ENU [m/s], position E, N, U [m] (U is ignored with ``vertical: hold``).
+    rot_vehicle_imu0 : (4,) array_like
+        Gimbal attitude at ``t0_ns`` (block mode only).
+    t0_ns : int
+        Time of the state [ns].
+    """
+    rot_n_b = np.asarray(site.rot_n_vehicle, dtype=float)
+    if config.nav_frame == "block":
+        rot_n_b = quat_mul(rot_n_b, np.asarray(rot_vehicle_imu0, dtype=float))
+    psi_n = np.asarray(config.initial_attitude_error_arcsec, dtype=float) * ARCSEC
+    rot_n_b = quat_mul(quat_from_rotvec(psi_n), rot_n_b)
+    de, dn, du = (float(x) for x in config.initial_position_error_m)
+    rm_h, rn_h = earth.principal_radii(site.lat_rad, site.height_m)
+    lat = site.lat_rad + dn / float(rm_h)
+    lon = site.lon_rad + de / (float(rn_h) * np.cos(site.lat_rad))
+    height = site.height_m + (0.0 if config.hold_height else du)
+    vel = np.asarray(config.initial_velocity_error_m_s, dtype=float).copy()
+    if config.hold_height:
+        vel[2] = 0.0
+    return NavState(t_ns=int(t0_ns), lat_rad=float(lat), lon_rad=float(lon),
+                    height_m=float(height), vel_n=vel, rot_n_b=rot_n_b / np.linalg.norm(rot_n_b))
+
+
+def output_times_ns(rate_hz: float, t0_ns: int, t1_ns: int) -> NDArray:
+    """Output stamps ``t_j = round(j * 1e9 / rate_hz)``, j >= 1, with ``t0 < t_j <= t1``.
+
+    Uses :func:`rins_imu_sim.timing.sample_times_ns`, so output stamps are exactly
+    the truth topics' stamps.
+    """
+    if t1_ns <= t0_ns:
+        return np.zeros(0, dtype=np.int64)
+    j0 = max(1, int(np.floor(t0_ns * rate_hz / NS)) - 1)
+    j1 = int(np.ceil(t1_ns * rate_hz / NS)) + 2
+    t = sample_times_ns(rate_hz, j0, j1)
+    return t[(t > t0_ns) & (t <= t1_ns)]
+
+
+@njit
+def _kernel(t_ns, dth, dv, st, hold, h_ref, out_t,
+            o_lat, o_lon, o_h, o_vel, o_q, o_k, o_f):
+    """Sequential strapdown over N samples (equations S1-S12 of the module docstring).
+
+    ``st`` (packed state, updated in place); outputs written at ``out_t`` stamps.
+    Returns the number of outputs written.
+    """
+    n = dth.shape[0]
+    n_out = out_t.shape[0]
+    m = 0
+    q = np.empty(4)
+    qa = np.empty(4)
+    qb = np.empty(4)
+    qt = np.empty(4)
+    rv = np.empty(3)
+    lat = st[_LAT]
+    lon = st[_LON]
+    h = st[_H]
+    ve = st[_VEL]
+    vn = st[_VEL + 1]
+    vu = st[_VEL + 2]
+    for i in range(4):
+        q[i] = st[_Q + i]
+    p0 = st[_PDTH]
+    p1 = st[_PDTH + 1]
+    p2 = st[_PDTH + 2]
+    u0 = st[_PDV]
+    u1 = st[_PDV + 1]
+    u2 = st[_PDV + 2]
+    has_prev = st[_HAS_PREV] > 0.5
+    # skip output stamps at or before the chunk start (written by the previous chunk)
+    while m < n_out and out_t[m] <= t_ns[0]:
+        m += 1
+    n_written = 0
+    for k in range(n):
+        dt = (t_ns[k + 1] - t_ns[k]) * 1e-9
+        a0 = dth[k, 0]
+        a1 = dth[k, 1]
+        a2 = dth[k, 2]
+        b0 = dv[k, 0]
+        b1 = dv[k, 1]
+        b2 = dv[k, 2]
+        # Earth model at k-1 (S1-S3)
+        sl = np.sin(lat)
+        cl = np.cos(lat)
+        rm_h, rn_h = principal_radii_s(lat, h)
+        g = normal_gravity_s(lat, h)
+        wie1 = OMEGA_IE * cl
+        wie2 = OMEGA_IE * sl
+        wen0 = -vn / rm_h
+        wen1 = ve / rn_h
+        wen2 = ve * sl / (cl * rn_h)
+        z0 = wen0 * dt
+        z1 = (wie1 + wen1) * dt
+        z2 = (wie2 + wen2) * dt
+        # specific-force increment in b(k-1) (S6, S7)
+        c0 = a1 * b2 - a2 * b1
+        c1 = a2 * b0 - a0 * b2
+        c2 = a0 * b1 - a1 * b0
+        s0 = b0 + 0.5 * c0 + (a1 * c2 - a2 * c1) / 6.0
+        s1 = b1 + 0.5 * c1 + (a2 * c0 - a0 * c2) / 6.0
+        s2 = b2 + 0.5 * c2 + (a0 * c1 - a1 * c0) / 6.0
+        ph0 = a0
+        ph1 = a1
+        ph2 = a2
+        if has_prev:
+            s0 += ((p1 * b2 - p2 * b1) + (u1 * a2 - u2 * a1)) / 12.0
+            s1 += ((p2 * b0 - p0 * b2) + (u2 * a0 - u0 * a2)) / 12.0
+            s2 += ((p0 * b1 - p1 * b0) + (u0 * a1 - u1 * a0)) / 12.0
+            # coning (S4)
+            ph0 += (p1 * a2 - p2 * a1) / 12.0
+            ph1 += (p2 * a0 - p0 * a2) / 12.0
+            ph2 += (p0 * a1 - p1 * a0) / 12.0
+        # to n(k-1), then n(k) to first order (S8)
+        qrotate_s(q, s0, s1, s2, rv)
+        f0 = rv[0] - 0.5 * (z1 * rv[2] - z2 * rv[1])
+        f1 = rv[1] - 0.5 * (z2 * rv[0] - z0 * rv[2])
+        f2 = rv[2] - 0.5 * (z0 * rv[1] - z1 * rv[0])
+        # Coriolis and gravity (S9): (2 omega_ie + omega_en) x v
+        w0 = wen0
+        w1 = 2.0 * wie1 + wen1
+        w2 = 2.0 * wie2 + wen2
+        ve1 = ve + f0 - (w1 * vu - w2 * vn) * dt
+        vn1 = vn + f1 - (w2 * ve - w0 * vu) * dt
+        vu1 = vu + f2 - (w0 * vn - w1 * ve) * dt - g * dt
+        # attitude (S5): q = exp(-zeta) * q * exp(phi)
+        qrotvec_s(ph0, ph1, ph2, qa)
+        qmul_s(q, qa, qt)
+        qrotvec_s(-z0, -z1, -z2, qb)
+        lat_old = lat
+        lon_old = lon
+        h_old = h
+        ve_old = ve
+        vn_old = vn
+        vu_old = vu
+        q_old0 = q[0]
+        q_old1 = q[1]
+        q_old2 = q[2]
+        q_old3 = q[3]
+        qmul_s(qb, qt, q)
+        qnormalize_s(q)
+        # position (S10-S12)
+        if hold:
+            vu1 = 0.0
+        lat = lat_old + 0.5 * (vn_old + vn1) * dt / rm_h
+        lon = lon_old + 0.5 * (ve_old + ve1) * dt / (rn_h * cl)
+        if hold:
+            h = h_ref
+        else:
+            h = h_old + 0.5 * (vu_old + vu1) * dt
+        ve = ve1
+        vn = vn1
+        vu = vu1
+        p0 = a0
+        p1 = a1
+        p2 = a2
+        u0 = b0
+        u1 = b1
+        u2 = b2
+        has_prev = True
+        # outputs at the stamps inside (t_{k-1}, t_k]
+        t_end = t_ns[k + 1]
+        while m < n_out and out_t[m] <= t_end:
+            j = n_written
+            if out_t[m] == t_end:
+                o_lat[j] = lat
+                o_lon[j] = lon
+                o_h[j] = h
+                o_vel[j, 0] = ve
+                o_vel[j, 1] = vn
+                o_vel[j, 2] = vu
+                for i in range(4):
+                    o_q[j, i] = q[i]
+                o_f[j] = 1.0
+            else:
+                fr = (out_t[m] - t_ns[k]) / (t_end - t_ns[k])
+                o_lat[j] = lat_old + fr * (lat - lat_old)
+                o_lon[j] = lon_old + fr * (lon - lon_old)
+                o_h[j] = h_old + fr * (h - h_old)
+                o_vel[j, 0] = ve_old + fr * (ve - ve_old)
+                o_vel[j, 1] = vn_old + fr * (vn - vn_old)
+                o_vel[j, 2] = vu_old + fr * (vu - vu_old)
+                dot = q_old0 * q[0] + q_old1 * q[1] + q_old2 * q[2] + q_old3 * q[3]
+                sg = 1.0 if dot >= 0.0 else -1.0
+                qt[0] = (1.0 - fr) * q_old0 + fr * sg * q[0]
+                qt[1] = (1.0 - fr) * q_old1 + fr * sg * q[1]
+                qt[2] = (1.0 - fr) * q_old2 + fr * sg * q[2]
+                qt[3] = (1.0 - fr) * q_old3 + fr * sg * q[3]
+                qnormalize_s(qt)
+                for i in range(4):
+                    o_q[j, i] = qt[i]
+                o_f[j] = fr
+            o_k[j] = k
+            n_written += 1
+            m += 1
+    st[_LAT] = lat
+    st[_LON] = lon
+    st[_H] = h
+    st[_VEL] = ve
+    st[_VEL + 1] = vn
+    st[_VEL + 2] = vu
+    for i in range(4):
+        st[_Q + i] = q[i]
+    st[_PDTH] = p0
+    st[_PDTH + 1] = p1
+    st[_PDTH + 2] = p2
+    st[_PDV] = u0
+    st[_PDV + 1] = u1
+    st[_PDV + 2] = u2
+    st[_HAS_PREV] = 1.0 if has_prev else 0.0
+    return n_written
+
+
+class Strapdown:
+    """Chunk-oriented strapdown navigator of one frame (block or vehicle).
+
+    Parameters
+    ----------
+    state : NavState
+        Initial state (e.g. :func:`initial_state`).
+    config : InsConfig
+        ``vertical`` and ``output_rate_hz`` are used.
+    height_ref_m : float, optional
+        Reference height for ``vertical: hold`` [m]; default the initial height.
+
+    Notes
+    -----
+    :meth:`update` may be called with any chunking of the sample stream: the result
+    is bit-identical (the kernel is the same sequential loop; only its arguments
+    are split).
+    """
+
+    def __init__(self, state: NavState, config: InsConfig, height_ref_m: float | None = None):
+        self.config = config
+        self.height_ref_m = float(state.height_m if height_ref_m is None else height_ref_m)
+        self.reset(state)
+
+    def reset(self, state: NavState) -> None:
+        """Restart from ``state`` (forgets the previous increments)."""
+        st = np.zeros(_NSTATE)
+        st[_LAT], st[_LON], st[_H] = state.lat_rad, state.lon_rad, state.height_m
+        if self.config.hold_height:
+            st[_H] = self.height_ref_m
+        st[_VEL:_VEL + 3] = state.vel_n
+        q = np.asarray(state.rot_n_b, dtype=float)
+        st[_Q:_Q + 4] = q / np.linalg.norm(q)
+        self._st = st
+        self._t_ns = int(state.t_ns)
+
+    @property
+    def t_ns(self) -> int:
+        """Time of the current state [ns]."""
+        return self._t_ns
+
+    @property
+    def state(self) -> NavState:
+        """The current state (a copy)."""
+        st = self._st
+        return NavState(t_ns=self._t_ns, lat_rad=float(st[_LAT]), lon_rad=float(st[_LON]),
+                        height_m=float(st[_H]), vel_n=st[_VEL:_VEL + 3].copy(),
+                        rot_n_b=st[_Q:_Q + 4].copy())
+
+    def update(self, t_ns: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike,
+               out_t_ns: ArrayLike | None = None) -> NavOutputs:
+        """Integrate N samples; return the state at the output stamps they cover.
+
+        Parameters
+        ----------
+        t_ns : (N+1,) int64
+            Interval boundaries [ns]; ``t_ns[0]`` must be the current state's time.
+        dtheta_b : (N, 3)
+            Angle increments over the intervals [rad], b axes.
+        dv_b : (N, 3)
+            Velocity increments over the intervals [m/s], b axes.
+        out_t_ns : (M,) int64, optional
+            Output stamps; default :func:`output_times_ns` at ``output_rate_hz``.
+            Only those in ``(t_ns[0], t_ns[-1]]`` are produced.
+        """
+        t = np.ascontiguousarray(t_ns, dtype=np.int64)
+        dth = np.ascontiguousarray(dtheta_b, dtype=float).reshape(-1, 3)
+        dv = np.ascontiguousarray(dv_b, dtype=float).reshape(-1, 3)
+        n = dth.shape[0]
+        if t.shape != (n + 1,) or dv.shape != (n, 3):
+            raise ValueError(f"expected t_ns (N+1,), dtheta_b and dv_b (N, 3); got "
+                             f"{t.shape}, {dth.shape}, {dv.shape}")
+        if int(t[0]) != self._t_ns:
+            raise ValueError(f"t_ns[0] = {int(t[0])} is not the state time {self._t_ns}")
+        if n and np.any(np.diff(t) <= 0):
+            raise ValueError("t_ns must be strictly increasing")
+        if out_t_ns is None:
+            out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))
+        else:
+            out_t = np.ascontiguousarray(out_t_ns, dtype=np.int64)
+        m = len(out_t)
+        o_lat, o_lon, o_h = np.empty(m), np.empty(m), np.empty(m)
+        o_vel, o_q = np.empty((m, 3)), np.empty((m, 4))
+        o_k, o_f = np.empty(m, dtype=np.int64), np.empty(m)
+        if n:
+            w = _kernel(t, dth, dv, self._st, self.config.hold_height, self.height_ref_m,
+                        out_t, o_lat, o_lon, o_h, o_vel, o_q, o_k, o_f)
+            self._t_ns = int(t[-1])
+        else:
+            w = 0
+        first = int(np.searchsorted(out_t, t[0], side="right"))
+        return NavOutputs(t_ns=out_t[first:first + w].copy(), lat_rad=o_lat[:w],
+                          lon_rad=o_lon[:w], height_m=o_h[:w], vel_n=o_vel[:w],
+                          rot_n_b=o_q[:w], sample=o_k[:w], frac=o_f[:w])
+
+
+__all__ = ["NavState", "NavOutputs", "Strapdown", "initial_state", "output_times_ns"]
