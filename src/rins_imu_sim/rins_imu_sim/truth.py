@@ -129,7 +129,7 @@ class Truth:
         p = schedule.pieces
         q0_inv = quat_conj(p.q_turn0)                          # (P, 4): vehicle -> IMU at theta=0
         a = p.axis_v                                           # (P, 3) unit turn axes (vehicle)
-        self._axis_i = quat_rotate(q0_inv, a)                  # turn axis in IMU axes (constant)
+        self._axis_i = np.asarray(p.axis_i, dtype=float)       # turn axis in IMU axes (constant)
         self._is_turn = np.asarray(p.phase) == PHASE_TURN
         self._accel = np.asarray(p.accel, dtype=float) != 0.0
         # (P, 4, 3): rows multiply T, Ic, Is and the gimbal angle increment
