@@ -1,23 +1,32 @@
-"""Scenario keys of the turntable (ROS-free) and the schedule they select."""
+"""Scenario keys of the turntable (``turntable.*``, ROS-free) and what they select.
+
+The keys are declared once here (:data:`SECTION`): they validate scenario YAML and
+``--set`` values, declare the turntable node's ROS parameters (same dotted names,
+``turntable.sequence`` ...) and generate the README's key table.
+"""
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 from rins_common.config import Key, Section, parse
+from rins_common.errors import UserError
 
 from . import schedule as _schedule
+from .encoder import EncoderModel
 
 SECTION = Section("turntable", (
-    Key("sequence", "yuan16", "indexing sequence: yuan16, none, or a schedule YAML file",
-        kind="str"),
+    Key("sequence", "yuan16", "indexing sequence: yuan16, none, or a schedule YAML file (a path, "
+        "or the name of an installed example such as schedule-4step.yaml)", kind="str"),
     Key("rate_deg_s", 12.0, "turn rate of the built-in sequence [deg/s]", lo=0.0, lo_open=True,
         hi=1000.0),
     Key("stop_s", 30.0, "stop time before each turn of the built-in sequence [s]", lo=0.0,
         lo_open=True, hi=1e6),
-    Key("accel_deg_s2", 0.0, "angular acceleration limit of turns [deg/s^2]; 0 = constant-rate "
-        "turns (the paper)", lo=0.0, hi=1e5),
-    Key("publish_rate_hz", 0.0, "gimbal state publication rate [Hz]; 0 = the IMU rate",
+    Key("accel_deg_s2", 0.0, "angular acceleration limit of the built-in sequence's turns "
+        "[deg/s^2]; 0 = constant-rate turns (the paper)", lo=0.0, hi=1e5),
+    Key("publish_rate_hz", 0.0, "gimbal state publication rate [Hz]; 0 = the IMU rate (the INS "
+        "pairs gimbal and IMU samples by stamp, so keep 0 unless you only visualise)",
         lo=0.0, hi=2000.0),
     Section("encoder", (
         Key("resolution_arcsec", 0.0, "encoder quantization step [arcsec]; 0 = exact angles",
@@ -27,36 +36,78 @@ SECTION = Section("turntable", (
     ), doc="Encoder model: reported angles vs true angles (reported = true by default)."),
 ), doc="The dual-axis gimbal and its indexing sequence.")
 
+#: Keys that shape only the built-in sequence (a schedule file carries its own values).
+_BUILTIN_ONLY = ("rate_deg_s", "stop_s", "accel_deg_s2")
+
 
 @dataclass(frozen=True)
 class EncoderConfig:
+    """Validated ``turntable.encoder.*`` keys (see :class:`~rins_turntable.encoder.EncoderModel`)."""
+
     resolution_arcsec: float = 0.0
     latency_s: float = 0.0
 
 
 @dataclass(frozen=True)
 class TurntableConfig:
-    """Validated turntable configuration (see :data:`SECTION` for units)."""
+    """Validated turntable configuration (see :data:`SECTION` for units).
+
+    Build with :meth:`from_dict`, which checks every key and that the sequence compiles
+    (a bad name or schedule file is a :class:`UserError` at load time, not later).
+    """
 
     sequence: str = "yuan16"
     rate_deg_s: float = 12.0
     stop_s: float = 30.0
     accel_deg_s2: float = 0.0
     publish_rate_hz: float = 0.0
-    encoder: EncoderConfig = EncoderConfig()
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "turntable"
                   ) -> "TurntableConfig":
+        """Validated config from the ``turntable`` mapping of a scenario (or node parameters).
+
+        Raises
+        ------
+        UserError
+            Naming the key (``turntable.rate_deg_s``...), the value and what is allowed;
+            for a schedule file, the file and the step field.
+        """
         v = parse(SECTION, data, prefix)
         enc = EncoderConfig(**v.pop("encoder"))
         cfg = cls(encoder=enc, **v)
+        if cfg.is_file():
+            for k in _BUILTIN_ONLY:
+                if getattr(cfg, k) != getattr(cls, k):
+                    raise UserError(
+                        f"{prefix}.{k}: {getattr(cfg, k)!r} is not allowed with "
+                        f"{prefix}.sequence={cfg.sequence!r}; it shapes the built-in sequences "
+                        f"only (allowed: the default {getattr(cls, k)!r}); set the steps' "
+                        "values in the schedule file")
         cfg.schedule()  # a bad sequence name or schedule file is an error now, not later
         return cfg
 
+    def is_file(self) -> bool:
+        """Whether ``sequence`` names a schedule YAML file (not a built-in)."""
+        return self.sequence.endswith((".yaml", ".yml"))
+
     def schedule(self) -> _schedule.Schedule:
         """The schedule these keys select (built-in by name, or a YAML file)."""
+        if self.is_file():
+            return _schedule.load(self.sequence,
+                                  where=f"turntable.sequence file {self.sequence!r}")
         accel = self.accel_deg_s2 or None
-        if self.sequence.endswith((".yaml", ".yml")):
-            return _schedule.load(self.sequence)
         return _schedule.builtin(self.sequence, self.rate_deg_s, self.stop_s, accel)
+
+    def encoder_model(self) -> EncoderModel:
+        """The encoder model of ``turntable.encoder.*`` (exact by default)."""
+        return EncoderModel(self.encoder.resolution_arcsec, self.encoder.latency_s)
+
+    def publish_rate(self, imu_rate_hz: float) -> float:
+        """Gimbal publication rate [Hz]: ``publish_rate_hz``, or the IMU rate when it is 0."""
+        rate = self.publish_rate_hz or imu_rate_hz
+        if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
+            raise UserError(f"rate_hz: {imu_rate_hz!r} is not allowed; expected the IMU rate, "
+                            "a finite number > 0 [Hz]")
+        return float(rate)

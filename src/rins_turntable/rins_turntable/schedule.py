@@ -34,6 +34,7 @@ the cosine/sine patterns of eqs. (5)-(13).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
@@ -71,6 +72,9 @@ JOINT_NAMES: tuple[str, str] = ("rins_outer", "rins_inner")
 #: Keys of a step mapping (schedule YAML): required ones, then optional ones.
 STEP_KEYS_REQUIRED: tuple[str, ...] = ("axis", "angle_deg", "rate_deg_s", "stop_s")
 STEP_KEYS_OPTIONAL: tuple[str, ...] = ("accel_deg_s2", "label")
+
+#: Top-level keys of a schedule YAML file.
+SCHEDULE_KEYS: tuple[str, ...] = ("name", "description", "steps")
 
 #: Largest turn angle of one step [deg] (ten revolutions: anything more is a typo).
 MAX_ANGLE_DEG: float = 3600.0
@@ -217,6 +221,8 @@ class Schedule:
         The steps of one cycle (already validated: use :meth:`from_steps` for user data).
     where : str
         Where the steps came from, for error messages (a file, ``turntable.sequence``).
+    description : str
+        One line for humans (the YAML ``description``).
 
     Raises
     ------
@@ -224,30 +230,37 @@ class Schedule:
         A turn the gimbal cannot realise, or steps that do not return to the start.
     """
 
-    def __init__(self, name: str, steps: Sequence[Step], where: str = "turntable schedule"):
+    def __init__(self, name: str, steps: Sequence[Step], where: str = "turntable schedule",
+                 description: str = ""):
         self.name = name
+        self.description = description
         self.steps: tuple[Step, ...] = tuple(steps)
         self.pieces, self.cycle_ns, self.end_q, self.end_joints = _compile(self.steps, where)
 
     # -- construction -----------------------------------------------------------------
     @classmethod
     def from_steps(cls, name: str, steps: Iterable[Step | Mapping[str, Any]],
-                   where: str = "turntable schedule") -> "Schedule":
+                   where: str = "turntable schedule", description: str = "") -> "Schedule":
         """Validated schedule from :class:`Step` objects or their mappings (YAML).
 
         Error messages read ``{where}: steps[i].key: value ...; expected ...``.
         """
-        return cls(name, [_validate_step(s, where, i) for i, s in enumerate(steps)], where)
+        return cls(name, [_validate_step(s, where, i) for i, s in enumerate(steps)], where,
+                   description)
 
     def to_yaml(self) -> str:
         """YAML text that :func:`loads` turns back into the same schedule."""
-        return yaml.safe_dump({"name": self.name, "steps": [s.to_dict() for s in self.steps]},
-                              sort_keys=False)
+        data: dict[str, Any] = {"name": self.name}
+        if self.description:
+            data["description"] = self.description
+        data["steps"] = [s.to_dict() for s in self.steps]
+        return yaml.safe_dump(data, sort_keys=False)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Schedule):
             return NotImplemented
-        return self.name == other.name and self.steps == other.steps
+        return (self.name, self.description, self.steps) == (other.name, other.description,
+                                                             other.steps)
 
     __hash__ = None  # type: ignore[assignment]  (mutable-looking; compare, don't hash)
 
@@ -583,6 +596,7 @@ def loads(text: str, where: str = "schedule", name: str = "custom") -> Schedule:
     Format::
 
         name: my-scheme            # optional (default ``name``)
+        description: "one line"    # optional
         steps:                     # one cycle; must return to the start attitude
           - {label: "1", axis: +U, angle_deg: 180, rate_deg_s: 12, stop_s: 30}
           - {axis: +E, angle_deg: 180, rate_deg_s: 12, stop_s: 30, accel_deg_s2: 6}
@@ -595,29 +609,84 @@ def loads(text: str, where: str = "schedule", name: str = "custom") -> Schedule:
         raise UserError(f"{where}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, Mapping) or "steps" not in data:
         raise UserError(f"{where}: steps: missing; expected a mapping with 'steps' (a list of "
-                        "steps) and optionally 'name'")
-    extra = set(data) - {"name", "steps"}
+                        "steps) and optionally 'name' and 'description'")
+    extra = set(data) - set(SCHEDULE_KEYS)
     if extra:
         raise UserError(f"{where}: unknown key {sorted(map(str, extra))[0]!r}; allowed: "
-                        "name, steps")
+                        + ", ".join(SCHEDULE_KEYS))
     steps = data["steps"]
     if not isinstance(steps, list) or not steps:
         raise UserError(f"{where}: steps: {steps!r} is not allowed; expected a non-empty list "
                         "of steps")
-    return Schedule.from_steps(str(data.get("name") or name), steps, where=where)
+    desc = data.get("description") or ""
+    if not isinstance(desc, str):
+        raise UserError(f"{where}: description: {desc!r} is not allowed; expected a string")
+    return Schedule.from_steps(str(data.get("name") or name), steps, where=where,
+                               description=desc)
+
+
+def schedule_dirs() -> list[Path]:
+    """Directories searched for a schedule given by bare file name, in order.
+
+    ``share/rins_turntable/config`` under every ``$AMENT_PREFIX_PATH`` prefix (the colcon
+    install), then this package's source ``config/`` directory.
+    """
+    dirs = [Path(prefix) / "share" / "rins_turntable" / "config"
+            for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if prefix]
+    dirs.append(Path(__file__).resolve().parents[1] / "config")
+    return dirs
+
+
+def find_schedule_file(path: str | Path) -> Path:
+    """The file a ``turntable.sequence`` value names.
+
+    A path that exists (absolute, or relative to the current directory) is used as it
+    is; a bare file name that does not is looked up in :func:`schedule_dirs` (the
+    installed examples). Otherwise the path is returned unchanged (reading it fails
+    with a clear message).
+    """
+    p = Path(path)
+    if p.exists() or p.parent != Path("."):
+        return p
+    for d in schedule_dirs():
+        if (d / p).is_file():
+            return d / p
+    return p
 
 
 def load(path: str | Path, where: str | None = None) -> Schedule:
-    """Schedule from a YAML file (see :func:`loads`); its name defaults to the file stem."""
-    p = Path(path)
-    where = where or f"schedule file {str(p)!r}"
+    """Schedule from a YAML file (see :func:`loads`); its name defaults to the file stem.
+
+    A bare file name is also looked up among the installed examples
+    (:func:`find_schedule_file`).
+    """
+    where = where or f"schedule file {str(path)!r}"
+    p = find_schedule_file(path)
     try:
         text = p.read_text()
     except OSError as exc:
-        raise UserError(f"{where}: cannot be read ({exc.strerror})") from None
+        raise UserError(f"{where}: cannot be read ({exc.strerror}); allowed: a built-in "
+                        "sequence (" + ", ".join(BUILTIN) + "), a YAML file path, or one of "
+                        + ", ".join(examples()) + " (installed examples)") from None
     return loads(text, where=where, name=p.stem)
+
+
+def examples() -> dict[str, str]:
+    """Example schedule files shipped with the package: file name -> description."""
+    out: dict[str, str] = {}
+    for d in reversed(schedule_dirs()):   # installed copies win over the source tree
+        if d.is_dir():
+            for f in sorted(d.glob("*.yaml")):
+                try:
+                    data = yaml.safe_load(f.read_text()) or {}
+                except (OSError, yaml.YAMLError):
+                    continue
+                if isinstance(data, Mapping) and "steps" in data:
+                    out[f.name] = str(data.get("description", ""))
+    return dict(sorted(out.items()))
 
 
 __all__ = ["Step", "Schedule", "GimbalSample", "Pieces", "yuan16", "none", "builtin", "load",
            "loads", "BUILTIN", "YUAN16_AXES", "PHASE_STOP", "PHASE_TURN", "OUTER", "INNER",
-           "JOINT_NAMES", "STEP_KEYS_REQUIRED", "STEP_KEYS_OPTIONAL"]
+           "JOINT_NAMES", "STEP_KEYS_REQUIRED", "STEP_KEYS_OPTIONAL", "SCHEDULE_KEYS",
+           "examples", "find_schedule_file", "schedule_dirs"]
