@@ -353,9 +353,257 @@ def rotate_to_nav(rot_n_imu: NDArray, v_b: NDArray) -> NDArray:
     return quat_rotate(rot_n_imu, v_b)
 
 
-__all__ = [
-    "STATE_NAMES", "VERTICAL_HOLD", "VERTICAL_FREE", "error_dynamics", "active_states",
-    "van_loan", "van_loan_noise", "ModalPropagator", "LinearErrorModel",
-    "position_errors_m", "enu_from_position_states", "grid_sum", "rotate_to_nav",
-    "COVARIANCE_TYPE_APPROXIMATED", "COVARIANCE_TYPE_DIAGONAL_KNOWN", "COVARIANCE_TYPE_KNOWN",
-]
+# --------------------------------------------------------------------------- scenario inputs
+def deterministic_config(imu: "ImuConfig") -> "ImuConfig":
+    """The IMU configuration with its random constants drawn (as the simulation draws
+    them from ``imu.seed``) and every noise term off: ARW, VRW, bias instability, rate
+    random walk and output quantization. What remains is the deterministic part of
+    every error term (bias, scale factor and asymmetry, quadratic, misalignment,
+    dynamic misalignment, g-sensitivity, temperature terms)."""
+    from dataclasses import replace
+
+    from rins_imu_sim.model import resolve_constants
+
+    eff = resolve_constants(imu)
+    g = replace(eff.gyro, arw_deg_rth=0.0, bias_instability_deg_h=0.0, rrw_deg_h_rth=0.0,
+                pulse_weight_arcsec=0.0)
+    a = replace(eff.accel, vrw_ug_rthz=0.0, bias_instability_ug=0.0, pulse_weight_mm_s=0.0)
+    return replace(eff, gyro=g, accel=a)
+
+
+def _time_invariant(imu: "ImuConfig") -> bool:
+    """True when no error term depends on time except through the motion (no
+    temperature coefficient acting on a varying temperature)."""
+    t = imu.temperature
+    varies = t.warmup_rise_degc != 0.0 or t.daily_amplitude_degc != 0.0
+    coeffs = (imu.gyro.bias_tc_deg_h_per_degc, imu.gyro.scale_factor_tc_ppm_per_degc,
+              imu.accel.bias_tc_ug_per_degc, imu.accel.scale_factor_tc_ppm_per_degc)
+    return not (varies and any(any(c) for c in coeffs))
+
+
+class NavErrorInputs:
+    """Per-grid-step ENU error increments of an IMU error model (the model's input).
+
+    For each IMU sample the error increment is ``measured - true`` of the IMU
+    engineer's :class:`rins_imu_sim.model.ImuModel` (noise off, see
+    :func:`deterministic_config`) applied to the exact truth increments of
+    :class:`rins_imu_sim.truth.Truth`, rotated into ENU with ``rot_n_imu`` of the
+    schedule at the sample's middle; a grid step sums ``samples_per_step`` samples.
+
+    When nothing varies but the motion and the schedule's cycle is a whole number of
+    grid steps (and of samples), the inputs are periodic: one cycle is computed and
+    reused (exact, since the same stamps, truth and errors repeat).
+
+    Parameters
+    ----------
+    schedule, site : Schedule, Site
+    imu : ImuConfig
+        Configuration used as is (pass :func:`deterministic_config` for the error run).
+    samples_per_step : int
+    """
+
+    #: Grid steps generated per block on the sequential path (bounds memory).
+    BLOCK_STEPS = 1800
+
+    def __init__(self, schedule, site: Site, imu, samples_per_step: int):
+        from rins_imu_sim.truth import Truth
+
+        self.schedule = schedule
+        self.site = site
+        self.imu = imu
+        self.rate_hz = float(imu.rate_hz)
+        self.m = int(samples_per_step)
+        self._truth = Truth(schedule, site)
+        self._period_steps = self._find_period() if _time_invariant(imu) else None
+        self._cache: NDArray | None = None
+        self._model = None
+        self._next_step = 0
+
+    def _find_period(self) -> int | None:
+        from rins_imu_sim.timing import sample_times_ns
+
+        rate = self.rate_hz
+        if self.schedule.cycle_ns == 0:
+            period_samples = self.m
+        else:
+            ps = self.schedule.cycle_ns * rate / NS
+            if abs(ps - round(ps)) > 1e-9:
+                return None
+            period_samples = int(round(ps))
+            if period_samples % self.m:
+                return None
+        t = sample_times_ns(rate, 0, 2 * period_samples + 1)
+        shift = t[period_samples]
+        if self.schedule.cycle_ns and shift != self.schedule.cycle_ns:
+            return None
+        if not np.array_equal(t[period_samples:] - t[:period_samples + 1],
+                              np.full(period_samples + 1, shift)):
+            return None
+        return period_samples // self.m
+
+    def _samples(self, model, k0: int, k1: int) -> NDArray:
+        """ENU error increments (N, 6) of samples k0+1..k1 (rad, m/s)."""
+        from rins_common.rotation import quat_mul
+        from rins_imu_sim.timing import sample_times_ns
+
+        t = sample_times_ns(self.rate_hz, k0, k1 + 1)
+        dth, dv = self._truth.increments(t)
+        dth_m, dv_m, _ = model.measure(t, dth, dv)
+        tm = t[:-1] + (t[1:] - t[:-1]) // 2
+        q_vi = self.schedule.rot_vehicle_imu(tm)
+        q = quat_mul(np.broadcast_to(self.site.rot_n_vehicle, q_vi.shape), q_vi)
+        out = np.empty((len(dth), 6))
+        out[:, :3] = rotate_to_nav(q, dth_m - dth)
+        out[:, 3:] = rotate_to_nav(q, dv_m - dv)
+        return out
+
+    def _new_model(self):
+        from rins_imu_sim.model import ImuModel
+        return ImuModel(self.imu)
+
+    def steps(self, j0: int, j1: int) -> NDArray:
+        """Summed increments of grid steps ``j0 .. j1 - 1``, shape (K, 6)."""
+        if self._period_steps is not None:
+            if self._cache is None:
+                P = self._period_steps
+                self._cache = grid_sum(self._samples(self._new_model(), 0, P * self.m), self.m)
+            idx = np.arange(j0, j1) % self._period_steps
+            return self._cache[idx]
+        if self._model is None or j0 != self._next_step:
+            if j0 < self._next_step or self._model is None:
+                self._model, self._next_step = self._new_model(), 0
+            if j0 > self._next_step:        # skip ahead (the model is sequential)
+                self.steps(self._next_step, j0)
+        out = []
+        j = j0
+        while j < j1:
+            jb = min(j1, j + self.BLOCK_STEPS)
+            out.append(grid_sum(self._samples(self._model, j * self.m, jb * self.m), self.m))
+            j = jb
+        self._next_step = j1
+        return np.concatenate(out) if out else np.zeros((0, 6))
+
+    def partial(self, j: int, r: int) -> NDArray:
+        """Increments of the first ``r`` samples of step ``j`` (a final partial step),
+        shape (1, 6), computed with a fresh model (deterministic, time-invariant case)
+        or by continuing the sequential one."""
+        if self._period_steps is not None:
+            P = self._period_steps
+            jj = j % P
+            s = self._samples(self._new_model(), 0, jj * self.m + r)
+            return s[jj * self.m:].sum(axis=0, keepdims=True)
+        if self._model is None or self._next_step != j:
+            self.steps(0, 0)
+            self._model, self._next_step = self._new_model(), 0
+            self.steps(0, j)
+        s = self._samples(self._model, j * self.m, j * self.m + r)
+        self._model = None          # the sequential model moved past a step boundary
+        return s.sum(axis=0, keepdims=True)
+
+
+def samples_per_step(rate_hz: float, step_s: float) -> int:
+    """Whole IMU samples in one grid step (at least one)."""
+    return max(1, int(round(float(step_s) * float(rate_hz))))
+
+
+def initial_state(site: Site, ins) -> NDArray:
+    """Initial error state (9,) from the ``ins.initial_*`` keys.
+
+    The strapdown sets ``q_est = exp(psi) q_true`` (rins_ins.strapdown.initial_state),
+    i.e. ``C_hat = (I + [psi x]) C``, so ``phi = -psi`` in this model's convention.
+    """
+    x0 = np.zeros(9)
+    x0[PHI] = -np.asarray(ins.initial_attitude_error_arcsec, dtype=float) * ARCSEC
+    x0[DV] = np.asarray(ins.initial_velocity_error_m_s, dtype=float)
+    de, dn, du = (float(v) for v in ins.initial_position_error_m)
+    rm_h, rn_h = (float(r) for r in earth.principal_radii(site.lat_rad, site.height_m))
+    x0[I_DLAT] = dn / rm_h
+    x0[I_DLON] = de / (rn_h * math.cos(site.lat_rad))
+    x0[I_DH] = du
+    if ins.vertical == VERTICAL_HOLD:
+        x0[list(HELD_STATES)] = 0.0
+    return x0
+
+
+@dataclass(frozen=True)
+class LinearModelResult:
+    """The linear model's error history on its grid (errors are INS - truth).
+
+    Attributes
+    ----------
+    t_ns : (K+1,) int64
+        Grid times, from 0 [ns].
+    states : (K+1, 9)
+        Error state at those times (:data:`STATE_NAMES`).
+    north_m, east_m, up_m : (K+1,)
+        Latitude, longitude and height errors [m] (contract convention).
+    lat_error_arcsec, lon_error_arcsec : (K+1,)
+    radial_m : (K+1,)
+        Horizontal radial error [m].
+    """
+
+    t_ns: NDArray
+    states: NDArray
+    north_m: NDArray
+    east_m: NDArray
+    up_m: NDArray
+    lat_error_arcsec: NDArray
+    lon_error_arcsec: NDArray
+    wall_s: float = 0.0
+
+    @property
+    def t_s(self) -> NDArray:
+        return self.t_ns / NS
+
+    @property
+    def radial_m(self) -> NDArray:
+        return np.hypot(self.north_m, self.east_m)
+
+    @property
+    def radial_nmi(self) -> NDArray:
+        return self.radial_m / NMI
+
+
+def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 1.0,
+                     chunk_steps: int = 21600) -> LinearModelResult:
+    """The linear error model over a whole scenario (every deterministic IMU error term).
+
+    Parameters
+    ----------
+    scenario : rins_tools.scenario.Scenario
+        Validated scenario (site, turntable, imu, ins sections are used).
+    duration_s : float, optional
+        Default: the scenario's ``duration_s``.
+    step_s : float
+        Grid step [s]; rounded to whole IMU samples.
+    chunk_steps : int
+        Grid steps per vectorised chunk (bounds memory; the result does not depend on it).
+    """
+    import time
+
+    t_start = time.perf_counter()
+    from rins_imu_sim.timing import sample_times_ns
+
+    site, ins, imu = scenario.site, scenario.ins, scenario.imu
+    dur = float(scenario.duration_s if duration_s is None else duration_s)
+    rate = float(imu.rate_hz)
+    m = samples_per_step(rate, step_s)
+    n_samples = int(round(dur * rate))
+    n_full, rem = divmod(n_samples, m)
+    inputs = NavErrorInputs(scenario.turntable.schedule(), site, deterministic_config(imu), m)
+    model = LinearErrorModel(site, m / rate, ins.vertical, initial_state(site, ins))
+    states = [model.x[None, :].copy()]
+    for j0 in range(0, n_full, chunk_steps):
+        j1 = min(n_full, j0 + chunk_steps)
+        states.append(model.step(inputs.steps(j0, j1)))
+    knots = list(range(0, n_full * m + 1, m))
+    if rem:
+        states.append(model.step(inputs.partial(n_full, rem), h=rem / rate))
+        knots.append(n_samples)
+    x = np.concatenate(states)
+    t_ns = sample_times_ns(rate, 0, n_samples + 1)[np.asarray(knots)]
+    north, east, up = position_errors_m(site, x)
+    return LinearModelResult(t_ns=t_ns, states=x, north_m=north, east_m=east, up_m=up,
+                             lat_error_arcsec=x[:, I_DLAT] / ARCSEC,
+                             lon_error_arcsec=x[:, I_DLON] / ARCSEC,
+                             wall_s=time.perf_counter() - t_start)
