@@ -191,8 +191,8 @@ class ImuModel:
         return self._p["arw"] ** 2, self._p["vrw"] ** 2
 
     # -- the measurement ----------------------------------------------------------------
-    def measure(self, t_ns: ArrayLike, dtheta_true: ArrayLike, dv_true: ArrayLike
-                ) -> tuple[NDArray, NDArray, NDArray]:
+    def measure(self, t_ns: ArrayLike, dtheta_true: ArrayLike, dv_true: ArrayLike,
+                errors_only: bool = False) -> tuple[NDArray, NDArray, NDArray]:
         """Measured increments over ``[t_ns[i], t_ns[i+1]]``.
 
         Parameters
@@ -203,6 +203,10 @@ class ImuModel:
             True angle increments [rad], IMU block axes.
         dv_true : (N, 3)
             True velocity increments [m/s], IMU block axes.
+        errors_only : bool
+            Return the errors ``measured - true`` before quantization, formed directly
+            (not as a difference of two large numbers): for tests and error analysis.
+            Quantization is then not applied (its remainders do not advance).
 
         Returns
         -------
@@ -233,7 +237,7 @@ class ImuModel:
                 noise["gyro_arw"], noise["gyro_bias_instability"], noise["gyro_rrw"],
                 noise["accel_vrw"], noise["accel_bias_instability"],
                 self._gm_g, self._rrw_g, self._gm_a, self._rem_g, self._rem_a,
-                out_g, out_a, temp)
+                out_g, out_a, temp, errors_only)
         self._t_last = int(t[-1])
         return out_g, out_a, temp
 
@@ -301,7 +305,7 @@ def _parameters(cfg: ImuConfig) -> dict[str, Any]:
 
 @njit
 def _kernel(t_ns, dth, dv, vec, mat, temp, sc, n_arw, n_gmg, n_rrw, n_vrw, n_gma,
-            gm_g, rrw_g, gm_a, rem_g, rem_a, out_g, out_a, temp_out):
+            gm_g, rrw_g, gm_a, rem_g, rem_a, out_g, out_a, temp_out, errors_only):
     """Per-sample error model (module doc); updates the state arrays in place."""
     b_g, s_g, asym_g, tcb_g, tcs_g = vec[0], vec[1], vec[2], vec[3], vec[4]
     b_a, s_a, asym_a, k2_a, tcb_a, tcs_a = vec[5], vec[6], vec[7], vec[8], vec[9], vec[10]
@@ -369,12 +373,16 @@ def _kernel(t_ns, dth, dv, vec, mat, temp, sc, n_arw, n_gmg, n_rrw, n_vrw, n_gma
                 e += 0.5 * (r0 + r1) * dt
             if has_arw:
                 e += arw * sqdt * n_arw[k, i]
-            m = x + e
-            if pulse_g > 0.0:
-                acc = rem_g[i] + m
-                m = pulse_g * math.floor(acc / pulse_g + 0.5)
-                rem_g[i] = acc - m
-            out_g[k, i] = m
+            if errors_only:
+                out_g[k, i] = e
+            else:
+                m = x + e
+                if pulse_g > 0.0:
+                    # RLG counts: whole pulses out, the fraction carried (never accumulates)
+                    acc = rem_g[i] + m
+                    m = pulse_g * math.floor(acc / pulse_g + 0.5)
+                    rem_g[i] = acc - m
+                out_g[k, i] = m
             # accelerometer i (eq. 3 and the added terms)
             x = dv[k, i]
             e = (b_a[i] + tcb_a[i] * d_t) * dt + (s_a[i] + tcs_a[i] * d_t) * x \
@@ -388,12 +396,15 @@ def _kernel(t_ns, dth, dv, vec, mat, temp, sc, n_arw, n_gmg, n_rrw, n_vrw, n_gma
                 e += 0.5 * (b0 + b1) * dt
             if has_vrw:
                 e += vrw * sqdt * n_vrw[k, i]
-            m = x + e
-            if pulse_a > 0.0:
-                acc = rem_a[i] + m
-                m = pulse_a * math.floor(acc / pulse_a + 0.5)
-                rem_a[i] = acc - m
-            out_a[k, i] = m
+            if errors_only:
+                out_a[k, i] = e
+            else:
+                m = x + e
+                if pulse_a > 0.0:
+                    acc = rem_a[i] + m
+                    m = pulse_a * math.floor(acc / pulse_a + 0.5)
+                    rem_a[i] = acc - m
+                out_a[k, i] = m
 
 
 __all__ = ["ImuModel", "resolve_constants", "temperature_degc", "STREAMS", "CONSTANT_TERMS"]
