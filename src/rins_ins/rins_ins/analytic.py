@@ -607,3 +607,280 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
                              lat_error_arcsec=x[:, I_DLAT] / ARCSEC,
                              lon_error_arcsec=x[:, I_DLON] / ARCSEC,
                              wall_s=time.perf_counter() - t_start)
+
+
+# --------------------------------------------------------------------------- covariance
+def _unit_configs(imu) -> list[tuple[str, float, object]]:
+    """``(label, sigma [key unit], unit config)`` for each random constant with a sigma.
+
+    The unit config has that one term at 1 (in its key's unit) and every other term
+    zero, so the linear model driven by it is the sensitivity of the position error
+    to the constant (the error model is linear in each of these constants).
+    """
+    from dataclasses import replace
+
+    from rins_common.config import MISALIGNMENT_KEYS
+    from rins_imu_sim.config import AccelConfig, GyroConfig, ImuConfig
+    from rins_imu_sim.model import CONSTANT_TERMS
+
+    zero = {"gyro": GyroConfig(), "accel": AccelConfig()}
+    out = []
+    for sec, key, sigma_key, n in CONSTANT_TERMS:
+        sigma = float(getattr(getattr(imu, sec), sigma_key))
+        if sigma == 0.0:
+            continue
+        for i in range(n):
+            if n == 3:
+                value: object = tuple(1.0 if j == i else 0.0 for j in range(3))
+                label = f"imu.{sec}.{key}[{'xyz'[i]}]"
+            else:
+                value = {k: (1.0 if j == i else 0.0) for j, k in enumerate(MISALIGNMENT_KEYS)}
+                label = f"imu.{sec}.{key}.{MISALIGNMENT_KEYS[i]}"
+            part = replace(zero[sec], **{key: value})
+            cfg = ImuConfig(rate_hz=imu.rate_hz, seed=imu.seed, **{sec: part})
+            out.append((label, sigma, cfg))
+    return out
+
+
+class CovarianceTracker:
+    """Online covariance of the INS error from the scenario's 1-sigma values.
+
+    What it propagates (all through the same linear model as :class:`LinearErrorModel`):
+
+    * random constants (``imu.{gyro,accel}.{bias,scale_factor,misalignment}_sigma_*``):
+      exactly, as ``x = S c`` with the sensitivity ``S`` of the state to each constant
+      driven by the IMU error model with that constant at one unit, rotated by the
+      schedule (:class:`NavErrorInputs`), and ``cov(c) = diag(sigma^2)``;
+    * white noise (``imu.gyro.arw_deg_rth``, ``imu.accel.vrw_ug_rthz``): exactly;
+      isotropic white noise stays isotropic when rotated into ENU, so its ENU spectral
+      density is ``ARW^2 I`` / ``VRW^2 I`` whatever the gimbal does, discretised by
+      Van Loan's method;
+    * bias instability (first-order Gauss-Markov) and rate random walk: as ENU-frame
+      processes with the same statistics, i.e. the modulation by the rotation is
+      ignored. That is exact with the gimbal held (``turntable.sequence: none``) and
+      an approximation otherwise (the rotation averages part of these errors out, so
+      the covariance is then on the high side);
+    * output quantization: not modelled (the remainder is carried, so the angle and
+      velocity errors it causes stay bounded by half a pulse).
+
+    :attr:`covariance_type` is ``COVARIANCE_TYPE_DIAGONAL_KNOWN`` (2) when everything
+    in the scenario is propagated exactly, ``COVARIANCE_TYPE_APPROXIMATED`` (1)
+    otherwise (the full 3x3 matrix is filled in both cases); :attr:`approximations`
+    says why.
+
+    Parameters
+    ----------
+    schedule : Schedule
+    site : Site
+    imu : ImuConfig
+        The scenario's IMU section (sigma keys, noise keys, rate).
+    vertical : {"hold", "free"}
+        As ``ins.vertical``.
+    step_s : float
+        Grid step [s], rounded to whole IMU samples.
+
+    Examples
+    --------
+    >>> tracker = CovarianceTracker.from_scenario(scenario)
+    >>> cov_enu = tracker.position_covariance_enu(t_ns)   # (3, 3) m^2, E N U
+    """
+
+    def __init__(self, schedule, site: Site, imu, vertical: str = VERTICAL_HOLD,
+                 step_s: float = 1.0):
+        self.site = site
+        self.rate_hz = float(imu.rate_hz)
+        self.m = samples_per_step(self.rate_hz, step_s)
+        self.h = self.m / self.rate_hz
+        self._model = LinearErrorModel(site, self.h, vertical)
+        self.active = self._model.active
+        na = len(self.active)
+        self._T = enu_from_position_states(site)
+        # random constants
+        cols = _unit_configs(imu)
+        self.constants = [c[0] for c in cols]
+        self._sigma2 = np.array([c[1] for c in cols]) ** 2
+        self._inputs = [NavErrorInputs(schedule, site, c[2], self.m) for c in cols]
+        self._S = np.zeros((na, len(cols)))
+        # noise processes: augmented, time-invariant
+        g, a = imu.gyro, imu.accel
+        from rins_common.units import DEG_H, DEG_H_RTH, DEG_RTH, UG, UG_RTHZ
+        Fa, Ga = self._model._Fa, self._model._Ga
+        blocks = []            # (input columns of Ga, F diagonal, PSD, initial variance)
+        self.approximations: list[str] = []
+        rotating = schedule.cycle_ns != 0
+        if g.bias_instability_deg_h > 0:
+            s, tau = g.bias_instability_deg_h * DEG_H, g.bias_instability_tau_s
+            blocks.append((slice(0, 3), -1.0 / tau, 2 * s * s / tau, s * s))
+            if rotating:
+                self.approximations.append("gyro bias instability treated as an ENU-frame "
+                                           "Gauss-Markov process (rotation ignored)")
+        if g.rrw_deg_h_rth > 0:
+            blocks.append((slice(0, 3), 0.0, (g.rrw_deg_h_rth * DEG_H_RTH) ** 2, 0.0))
+            if rotating:
+                self.approximations.append("gyro rate random walk treated as an ENU-frame "
+                                           "random walk (rotation ignored)")
+        if a.bias_instability_ug > 0:
+            s, tau = a.bias_instability_ug * UG, a.bias_instability_tau_s
+            blocks.append((slice(3, 6), -1.0 / tau, 2 * s * s / tau, s * s))
+            if rotating:
+                self.approximations.append("accelerometer bias instability treated as an "
+                                           "ENU-frame Gauss-Markov process (rotation ignored)")
+        if g.pulse_weight_arcsec > 0 or a.pulse_weight_mm_s > 0:
+            self.approximations.append("output quantization not modelled (bounded error)")
+        n = na + 3 * len(blocks)
+        F = np.zeros((n, n))
+        F[:na, :na] = Fa
+        Qc = np.zeros((n, n))
+        arw, vrw = g.arw_deg_rth * DEG_RTH, a.vrw_ug_rthz * UG_RTHZ
+        Qw = np.diag([arw ** 2] * 3 + [vrw ** 2] * 3)
+        Qc[:na, :na] = Ga @ Qw @ Ga.T
+        P0 = np.zeros((n, n))
+        for i, (cols_in, f, psd, var0) in enumerate(blocks):
+            r = slice(na + 3 * i, na + 3 * i + 3)
+            F[:na, r] = Ga[:, cols_in]
+            F[r, r] = f * np.eye(3)
+            Qc[r, r] = psd * np.eye(3)
+            P0[r, r] = var0 * np.eye(3)
+        self._Fn, self._Qcn = F, Qc
+        self._noise = bool(np.any(Qc) or np.any(P0))
+        self._phi_n, self._qd_n = van_loan_noise(F, Qc, self.h)
+        self._P = P0
+        self._j = 0
+        self._partial: dict[int, tuple] = {}
+
+    @classmethod
+    def from_scenario(cls, scenario, step_s: float = 1.0) -> "CovarianceTracker":
+        """Tracker for a validated :class:`rins_tools.scenario.Scenario`."""
+        return cls(scenario.turntable.schedule(), scenario.site, scenario.imu,
+                   scenario.ins.vertical, step_s)
+
+    # -- what is known ------------------------------------------------------------------
+    @property
+    def enabled(self) -> bool:
+        """True when the scenario has any stochastic term (else the covariance is 0)."""
+        return bool(self.constants) or self._noise
+
+    @property
+    def exact(self) -> bool:
+        return not self.approximations
+
+    @property
+    def covariance_type(self) -> int:
+        """NavSatFix ``position_covariance_type``: DIAGONAL_KNOWN (2) when every
+        stochastic term is propagated exactly, APPROXIMATED (1) otherwise, UNKNOWN (0)
+        when the scenario has none."""
+        if not self.enabled:
+            return COVARIANCE_TYPE_UNKNOWN
+        return COVARIANCE_TYPE_DIAGONAL_KNOWN if self.exact else COVARIANCE_TYPE_APPROXIMATED
+
+    # -- propagation ----------------------------------------------------------------------
+    def _step_inputs(self, j0: int, j1: int) -> NDArray:
+        if not self._inputs:
+            return np.zeros((j1 - j0, 6, 0))
+        return np.stack([src.steps(j0, j1) for src in self._inputs], axis=-1)
+
+    def _advance(self, j1: int, want: NDArray | None = None) -> list:
+        """Advance the committed state to grid step ``j1``; return the covariances
+        ``(S, P)`` at the steps listed in ``want`` (sorted, within (j, j1])."""
+        got = []
+        prop = self._model.propagator(self.h)
+        chunk = 3600
+        want = np.zeros(0, dtype=np.int64) if want is None else np.asarray(want)
+        while self._j < j1:
+            j0, jb = self._j, min(j1, self._j + chunk)
+            sel = want[(want > j0) & (want <= jb)] - j0 - 1     # indices within the chunk
+            if self._inputs:
+                S_hist = prop.run(self._step_inputs(j0, jb) / self.h, self._S)
+            P_hist = {}
+            if self._noise:
+                need = set(sel.tolist())
+                for k in range(jb - j0):
+                    self._P = self._phi_n @ self._P @ self._phi_n.T + self._qd_n
+                    if k in need:
+                        P_hist[k] = self._P
+            for k in sel:
+                got.append((S_hist[k] if self._inputs else self._S,
+                            P_hist.get(k, self._P)))
+            if self._inputs:
+                self._S = S_hist[-1]
+            self._j = jb
+        return got
+
+    def _partial_step(self, r: int) -> tuple[NDArray, NDArray]:
+        """``(S, P)`` ``r`` samples past the committed grid step (not committed)."""
+        if r not in self._partial:
+            hr = r / self.rate_hz
+            prop = ModalPropagator(self._model._Fa, self._model._Ga, hr)
+            phi_n, qd_n = van_loan_noise(self._Fn, self._Qcn, hr)
+            self._partial[r] = (prop, phi_n, qd_n, hr)
+        prop, phi_n, qd_n, hr = self._partial[r]
+        S = self._S
+        if self._inputs:
+            u = np.stack([src.partial(self._j, r) for src in self._inputs], axis=-1)
+            S = prop.run(u / hr, self._S)[0]
+        P = phi_n @ self._P @ phi_n.T + qd_n if self._noise else self._P
+        return S, P
+
+    def _compose(self, S: NDArray, P: NDArray) -> NDArray:
+        na = len(self.active)
+        cov_a = (S * self._sigma2) @ S.T + P[:na, :na]
+        out = np.zeros((9, 9))
+        out[np.ix_(self.active, self.active)] = cov_a
+        return out
+
+    def _locate(self, t_ns: int) -> tuple[int, int]:
+        from rins_imu_sim.timing import sample_index
+        k = sample_index(self.rate_hz, int(t_ns))
+        return divmod(max(k, 0), self.m)
+
+    def state_covariance(self, t_ns: int) -> NDArray:
+        """Covariance (9, 9) of the error state at ``t_ns`` (non-decreasing calls).
+
+        Evaluated at the last IMU sample stamp ``<= t_ns``.
+        """
+        j, r = self._locate(t_ns)
+        if j < self._j:
+            raise ValueError(f"time {t_ns} ns is before the tracker's state "
+                             f"(step {self._j}); calls must not go back in time")
+        self._advance(j)
+        S, P = (self._S, self._P) if r == 0 else self._partial_step(r)
+        return self._compose(S, P)
+
+    def position_covariance_enu(self, t_ns: int) -> NDArray:
+        """ENU position covariance (3, 3) [m^2] at ``t_ns`` (E, N, U; the
+        ``NavSatFix.position_covariance`` order, row-major)."""
+        return self._T @ self.state_covariance(t_ns) @ self._T.T
+
+    def position_covariances_enu(self, t_ns: ArrayLike) -> NDArray:
+        """Bulk form of :meth:`position_covariance_enu` for increasing ``t_ns`` (N, 3, 3)."""
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        out = np.empty((len(t), 3, 3))
+        loc = [self._locate(int(x)) for x in t]
+        i = 0
+        while i < len(t):
+            j, r = loc[i]
+            if r == 0 and j > self._j:
+                # every on-grid time up to the next off-grid one, in one pass
+                k = i
+                while k < len(t) and loc[k][1] == 0:
+                    k += 1
+                want = np.array([loc[q][0] for q in range(i, k)])
+                got = self._advance(int(want[-1]), want)
+                for q, (S, P) in zip(range(i, k), got):
+                    out[q] = self._T @ self._compose(S, P) @ self._T.T
+                i = k
+            else:
+                out[i] = self.position_covariance_enu(int(t[i]))
+                i += 1
+        return out
+
+
+__all__ = [
+    "STATE_NAMES", "VERTICAL_HOLD", "VERTICAL_FREE", "error_dynamics", "active_states",
+    "van_loan", "van_loan_noise", "ModalPropagator", "LinearErrorModel",
+    "position_errors_m", "enu_from_position_states", "grid_sum", "rotate_to_nav",
+    "deterministic_config", "NavErrorInputs", "samples_per_step", "initial_state",
+    "LinearModelResult", "run_linear_model", "CovarianceTracker",
+    "COVARIANCE_TYPE_UNKNOWN", "COVARIANCE_TYPE_APPROXIMATED",
+    "COVARIANCE_TYPE_DIAGONAL_KNOWN", "COVARIANCE_TYPE_KNOWN",
+]
