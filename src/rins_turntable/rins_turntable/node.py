@@ -1,0 +1,217 @@
+"""The turntable node: the gimbal's state in simulated time (a thin layer over the core).
+
+Parameters (read-only, declared with descriptors and ranges from
+:data:`rins_turntable.config.SECTION`): ``turntable.sequence``, ``turntable.rate_deg_s``,
+``turntable.stop_s``, ``turntable.accel_deg_s2``, ``turntable.publish_rate_hz``,
+``turntable.encoder.resolution_arcsec``, ``turntable.encoder.latency_s``, and ``rate_hz``
+(the IMU rate, passed by the orchestrator; the publication rate unless
+``turntable.publish_rate_hz`` > 0). A bad value: one error line, exit status 2.
+
+Topics (QoS from :mod:`rins_common.topics`):
+
+* subscribes ``/clock`` (rosgraph_msgs/Clock, RELIABLE, KEEP_LAST 100);
+* publishes ``/rins/gimbal/state`` (rins_msgs/GimbalState) and
+  ``/rins/gimbal/joint_states`` (sensor_msgs/JointState: ``rins_outer``, ``rins_inner``,
+  position and velocity), RELIABLE, KEEP_LAST ``SAMPLE_QUEUE_DEPTH``, VOLATILE, stamped
+  exactly at the sample times ``t_k = round(k * 1e9 / rate)``, k >= 1;
+* publishes ``/rins/flow/ack`` (rins_msgs/FlowAck, RELIABLE, depth 1000).
+
+Flow control (producer side, see :mod:`rins_common.topics`): nothing is published before
+the first ``/clock``; until then a steady-clock timer sends a ready ack every 0.2 s
+(``stamp_ns = -1``, ``count`` = subscriptions matched on ``/rins/gimbal/state``). On each
+``/clock`` message every sample with ``t_k <= clock`` not yet published is published, in
+order, computed in chunks by one vectorised :meth:`EncoderModel.read` call each.
+"""
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.logging import get_logger
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rins_msgs.msg import FlowAck, GimbalState
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+
+from rins_common import topics
+from rins_common.config import Key, Section, find_key
+from rins_common.errors import UserError
+from rins_common.ros_params import declare_section
+from rins_common.timing import sample_index, sample_times_ns
+from rins_common.units import NS
+
+from .config import SECTION, TurntableConfig
+from .schedule import JOINT_NAMES, GimbalSample
+
+NODE_NAME = "turntable"
+
+#: The node's own key besides ``turntable.*``: the IMU sample rate.
+RATE_SECTION = Section("", (
+    Key("rate_hz", 100.0, "sample rate of the gimbal state [Hz]: the IMU rate (the orchestrator "
+        "passes imu.rate_hz); turntable.publish_rate_hz > 0 overrides it", lo=0.0, lo_open=True,
+        hi=2000.0),
+))
+
+#: Samples computed and published per vectorised call (bounds memory on a clock jump).
+CHUNK_SAMPLES = 4096
+#: Ready-ack period on the steady clock [s].
+READY_ACK_PERIOD_S = 0.2
+
+SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        depth=topics.SAMPLE_QUEUE_DEPTH, durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       depth=100)
+ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                     depth=1000)
+
+
+class TurntableNode(Node):
+    """Publishes the gimbal state at every sample time the simulated clock releases.
+
+    Keyword arguments go to :class:`rclpy.node.Node` (``context``,
+    ``parameter_overrides``, ...). Raises :class:`UserError` or
+    :class:`rclpy.exceptions.ParameterException` on a bad parameter (after destroying
+    itself); :func:`main` turns either into one log line and exit status 2.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        try:
+            self._configure()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _configure(self) -> None:
+        values = declare_section(self, SECTION, prefix="turntable")
+        rate = declare_section(self, RATE_SECTION)["rate_hz"]
+        rate = RATE_SECTION.items[0].validate(rate, "rate_hz")
+        self.config = TurntableConfig.from_dict(values, prefix="turntable")
+        self.schedule = self.config.schedule()
+        self.encoder = self.config.encoder_model()
+        self.rate_hz = self.config.publish_rate(rate)
+        # stamps come from the sample numbers, never from the node's clock; sim time only
+        # keeps the node's own clock (logging) consistent with the graph
+        self.set_parameters([Parameter("use_sim_time", value=True)])
+
+        self._next_k = 1          # next sample number to publish
+        self._published = 0
+        self._started = False
+        self._state_pub = self.create_publisher(GimbalState, topics.GIMBAL_STATE, SAMPLE_QOS)
+        self._joint_pub = self.create_publisher(JointState, topics.GIMBAL_JOINTS, SAMPLE_QOS)
+        self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
+        self._clock_sub = self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock,
+                                                   CLOCK_QOS)
+        self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
+        self._ack_timer = self.create_timer(READY_ACK_PERIOD_S, self._ready_ack,
+                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # reused message objects: publish() serialises immediately
+        self._state_msg = GimbalState()
+        self._state_msg.header.frame_id = topics.FRAME_VEHICLE
+        self._joint_msg = JointState()
+        self._joint_msg.header.frame_id = topics.FRAME_VEHICLE
+        self._joint_msg.name = list(JOINT_NAMES)
+        self.get_logger().info(
+            f"{self.schedule.summary()}; {self.rate_hz:g} Hz; encoder {self.encoder!r}")
+
+    @property
+    def published(self) -> int:
+        """Samples published so far (on each of the two sample topics)."""
+        return self._published
+
+    # -- flow control ---------------------------------------------------------------------
+    def _ready_ack(self) -> None:
+        if self._started:
+            return
+        msg = FlowAck()
+        msg.header.stamp = self._wall.now().to_msg()
+        msg.node = self.get_name()
+        msg.stamp_ns = -1
+        msg.count = self._state_pub.get_subscription_count()
+        self._ack_pub.publish(msg)
+
+    def _on_clock(self, msg: ClockMsg) -> None:
+        clock_ns = msg.clock.sec * NS + msg.clock.nanosec
+        if not self._started:
+            self._started = True
+            self._ack_timer.cancel()
+        k_last = sample_index(self.rate_hz, clock_ns)
+        while self._next_k <= k_last:   # a clock going backwards publishes nothing
+            k1 = min(k_last + 1, self._next_k + CHUNK_SAMPLES)
+            t_ns = sample_times_ns(self.rate_hz, self._next_k, k1)
+            self._publish(self.encoder.read(self.schedule, t_ns))
+            self._next_k = k1
+
+    # -- messages -------------------------------------------------------------------------
+    def _publish(self, s: GimbalSample) -> None:
+        sec, nsec = np.divmod(s.t_ns, NS)
+        cols = (sec.tolist(), nsec.tolist(), s.cycle.tolist(), s.step.tolist(),
+                s.phase.tolist(), s.time_in_step_s.tolist(), s.angles_rad.tolist(),
+                s.rates_rad_s.tolist(), s.rot_vehicle_imu.tolist(), s.omega_vi_i.tolist())
+        st, js = self._state_msg, self._joint_msg
+        for sec_i, nsec_i, cyc, step, phase, tis, ang, rate, q, w in zip(*cols):
+            st.header.stamp.sec = sec_i
+            st.header.stamp.nanosec = nsec_i
+            st.cycle = cyc
+            st.step = step
+            st.phase = phase
+            st.time_in_step_s = tis
+            st.outer_angle_rad, st.inner_angle_rad = ang
+            st.outer_rate_rad_s, st.inner_rate_rad_s = rate
+            o = st.orientation
+            o.x, o.y, o.z, o.w = q
+            v = st.omega_vb_imu
+            v.x, v.y, v.z = w
+            self._state_pub.publish(st)
+            js.header.stamp = st.header.stamp
+            js.position = ang
+            js.velocity = rate
+            self._joint_pub.publish(js)
+        self._published += len(cols[0])
+
+
+def _param_error_line(exc: ParameterException) -> str:
+    """One line naming the parameter, the value and what is allowed (rclpy's range check)."""
+    text = " ".join(str(exc).split())
+    name = text.rsplit(": ", 1)[-1]
+    try:
+        key = find_key(Section("", (SECTION,) + RATE_SECTION.items), name)
+    except UserError:
+        return f"bad parameter: {text}"
+    if isinstance(key, Key):
+        value = text.split("(", 1)[-1].split(")", 1)[0]
+        return f"{name}: {value} is out of range; expected {key.allowed()}"
+    return f"bad parameter: {text}"
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback)."""
+    rclpy.init(args=args)
+    status = 0
+    node = None
+    try:
+        node = TurntableNode()
+        rclpy.spin(node)
+    except UserError as exc:
+        get_logger(NODE_NAME).error(str(exc))
+        status = 2
+    except ParameterException as exc:
+        get_logger(NODE_NAME).error(_param_error_line(exc))
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
