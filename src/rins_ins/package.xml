@@ -17,6 +17,7 @@
   <exec_depend>rins_msgs</exec_depend>
   <exec_depend>rins_common</exec_depend>
   <exec_depend>rins_imu_sim</exec_depend>
+  <exec_depend>rins_turntable</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
