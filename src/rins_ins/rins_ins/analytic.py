@@ -210,13 +210,17 @@ class ModalPropagator:
     def __init__(self, F: NDArray, G: NDArray, h: float):
         self.h = float(h)
         self.phi, self.gamma = van_loan(F, G, self.h)
-        lam, V = np.linalg.eig(self.phi)
-        cond = np.linalg.cond(V)
-        if not np.isfinite(cond) or cond > 1e10:
+        # balance first (T^-1 Phi T with T diagonal, powers of 2: exact), so that the
+        # eigenvectors of states of very different size (rad, m/s) stay well conditioned
+        bal, (scale, _) = scipy.linalg.matrix_balance(self.phi, permute=False, separate=True)
+        lam, Vb = np.linalg.eig(bal)
+        cond = np.linalg.cond(Vb)
+        if not np.isfinite(cond) or cond > 1e8:
             raise ValueError(f"state transition not safely diagonalisable (cond {cond:.3g})")
         self.lam = lam
-        self.V = V
-        self.Vinv = np.linalg.inv(V)
+        self.V = scale[:, None] * Vb
+        self.Vinv = np.linalg.inv(Vb) / scale[None, :]
+        self.cond = cond
         self._b = self.Vinv @ self.gamma           # (n, m) complex
 
     def run(self, u: NDArray, x0: NDArray) -> NDArray:
