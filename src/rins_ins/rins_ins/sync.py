@@ -1,0 +1,389 @@
+"""Pairing of the IMU and gimbal streams by exact stamp, with fault handling (ROS-free).
+
+No ``message_filters``: the INS needs exact stamps, bounded memory and an explicit
+account of every sample, which a small dedicated synchroniser gives.
+
+Pairing and waiting
+-------------------
+IMU samples wait in stamp order for the gimbal sample with the *same* stamp. The
+oldest waiting IMU sample is released
+
+* paired, as soon as its partner is there;
+* unpaired (``STATUS_GIMBAL_MISSING``, counted) when the partner cannot come any
+  more (a newer gimbal sample has arrived: each stream is in stamp order), when the
+  newest time seen (IMU, gimbal or ``/clock``) is more than ``ins.sync_timeout_s``
+  past its stamp, or when more than ``ins.sync_buffer_samples`` IMU samples wait.
+  Its gimbal attitude is then interpolated (slerp) between the nearest gimbal
+  samples on either side when both exist (exact within a constant-rate turn), else
+  predicted from the last gimbal sample with its rate,
+  ``q(t) = q_last exp(omega_vi_i (t - t_last))``.
+
+A sample is never paired with a gimbal state of another stamp without the flag.
+
+Faults (each counted and flagged on the outputs it affects)
+-----------------------------------------------------------
+* duplicate IMU stamp (equal to an accepted one): dropped (``STATUS_DUPLICATE``);
+* IMU stamp older than the newest accepted one, by at most ``ins.clock_jump_s``:
+  dropped (``STATUS_BACKWARDS``);
+* older by more than ``ins.clock_jump_s``: a clock jump back (``STATUS_CLOCK_JUMP``,
+  e.g. a replay restarted): the samples waiting are released, and navigation
+  restarts from the initial state at the new sample's stamp with its gimbal
+  attitude (the new sample only sets the start time; its interval lies before it);
+* non-finite IMU value (NaN/inf in rate or acceleration): dropped
+  (``STATUS_NONFINITE``); the next valid sample bridges its interval, its interval
+  mean standing for both (the stamps give the interval length);
+* non-finite gimbal value: dropped (``STATUS_NONFINITE``); its IMU sample is then
+  unpaired as above;
+* gap: an IMU stamp step longer than ``ins.gap_threshold_periods`` times the nominal
+  period (the shortest step seen so far) that no dropped sample explains
+  (``STATUS_IMU_GAP``): bridged the same way, the interval mean times the stamp step;
+* gimbal duplicates and stray old gimbal samples are dropped silently (they carry
+  no information an IMU sample needs); a gimbal stamp older than the newest by more
+  than ``ins.clock_jump_s`` discards the gimbal samples of the old epoch.
+
+The interval of every released sample is ``[previous released stamp, its stamp]``;
+the increments are the interval means times its length.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rins_common.rotation import IDENTITY, quat_from_rotvec, quat_mul, quat_normalize
+from rins_common.units import NS
+
+from .config import InsConfig
+from .navigator import slerp
+from .outputs import (STATUS_BACKWARDS, STATUS_CLOCK_JUMP, STATUS_DUPLICATE,
+                      STATUS_GIMBAL_MISSING, STATUS_IMU_GAP, STATUS_NONFINITE, Counters)
+
+
+@dataclass
+class Segment:
+    """Released samples ready for :meth:`rins_ins.navigator.Navigator.update`.
+
+    Attributes
+    ----------
+    reset : bool
+        True: restart navigation at ``t_ns[0]`` with gimbal ``rot_vehicle_imu0``
+        before integrating (a clock jump back).
+    rot_vehicle_imu0 : (4,)
+        Gimbal attitude at ``t_ns[0]`` (used with ``reset``).
+    t_ns : (N+1,) int64
+        Interval boundaries; ``t_ns[0]`` is the previous released stamp.
+    dtheta_b, dv_b : (N, 3)
+        Increments [rad], [m/s] in IMU axes (interval means times the interval).
+    rot_vehicle_imu : (N, 4)
+        Gimbal attitude at ``t_ns[1:]``.
+    status : (N,) int
+        ``STATUS_*`` flags of each sample.
+    """
+
+    reset: bool
+    rot_vehicle_imu0: NDArray
+    t_ns: NDArray
+    dtheta_b: NDArray
+    dv_b: NDArray
+    rot_vehicle_imu: NDArray
+    status: NDArray
+
+    def __len__(self) -> int:
+        return len(self.dtheta_b)
+
+
+@dataclass
+class _Imu:
+    t_ns: int
+    omega: tuple[float, float, float]
+    accel: tuple[float, float, float]
+    status: int = 0
+    restart: bool = False      # the first sample after a clock jump: marks the new start
+
+
+@dataclass
+class _Gimbal:
+    q: NDArray
+    omega: NDArray
+
+
+@dataclass
+class _Open:
+    """The segment being filled."""
+
+    reset: bool
+    q0: NDArray
+    t: list[int] = field(default_factory=list)
+    dth: list[tuple[float, ...]] = field(default_factory=list)
+    dv: list[tuple[float, ...]] = field(default_factory=list)
+    q: list[NDArray] = field(default_factory=list)
+    status: list[int] = field(default_factory=list)
+
+
+class StreamSync:
+    """Exact-stamp synchroniser of the IMU and gimbal streams (see module docstring).
+
+    Parameters
+    ----------
+    config : InsConfig
+        ``sync_timeout_s``, ``sync_buffer_samples``, ``gap_threshold_periods``,
+        ``clock_jump_s``.
+    t0_ns : int
+        Start of the first interval (0 for a run).
+    """
+
+    def __init__(self, config: InsConfig, t0_ns: int = 0):
+        self.config = config
+        self.counters = Counters()
+        self._timeout_ns = int(round(config.sync_timeout_s * NS))
+        self._jump_ns = int(round(config.clock_jump_s * NS))
+        self._max = int(config.sync_buffer_samples)
+        self._pending: deque[_Imu] = deque()
+        self._gimbal: dict[int, _Gimbal] = {}
+        self._gimbal_order: deque[int] = deque()   # stamps in arrival (= stamp) order
+        self._newest_imu: int | None = None        # newest accepted IMU stamp
+        self._newest_gimbal: int | None = None
+        self._now_ns: int | None = None            # newest /clock
+        self._last_t = int(t0_ns)                  # newest released stamp
+        self._last_g: tuple[int, _Gimbal] = (int(t0_ns), _Gimbal(IDENTITY.copy(), np.zeros(3)))
+        self._period_ns: int | None = None
+        self._gimbal_new_epoch = False             # gimbal restarted before the IMU
+        self._carry = 0                            # flags for the next accepted sample
+        self._carry_next = 0                       # flags for the next released sample
+        self._segments: list[Segment] = []
+        self._open = _Open(False, IDENTITY.copy())
+        self._open.t.append(int(t0_ns))
+        self.events = 0                            # STATUS_* seen since the last take_events
+
+    # -- input ------------------------------------------------------------------------
+    def add_imu(self, t_ns: int, omega_ib_b: ArrayLike, f_b: ArrayLike) -> None:
+        """One IMU message: interval means of rate [rad/s] and specific force [m/s^2]."""
+        t = int(t_ns)
+        w = tuple(float(x) for x in np.asarray(omega_ib_b, dtype=float).reshape(3))
+        a = tuple(float(x) for x in np.asarray(f_b, dtype=float).reshape(3))
+        newest = self._last_t if self._newest_imu is None else self._newest_imu
+        if t == newest:
+            self._flag(STATUS_DUPLICATE)
+            self.counters.duplicates += 1
+            return
+        if t < newest:
+            if newest - t > self._jump_ns:
+                self._clock_jump(t, w, a)
+            else:
+                self._flag(STATUS_BACKWARDS)
+                self.counters.backwards += 1
+            return
+        self._newest_imu = t
+        if not all(math.isfinite(x) for x in w + a):
+            # dropped; the next valid sample bridges its interval (no gap counted)
+            self._flag(STATUS_NONFINITE)
+            self.counters.nonfinite += 1
+            self._carry |= STATUS_NONFINITE
+            return
+        self._pending.append(_Imu(t, w, a, self._carry))
+        self._carry = 0
+        self._release()
+
+    def add_gimbal(self, t_ns: int, rot_vehicle_imu: ArrayLike, omega_vi_i: ArrayLike) -> None:
+        """One gimbal state: ``rot_vehicle_imu`` (x, y, z, w) and ``omega_vi_i`` [rad/s]."""
+        t = int(t_ns)
+        q = np.asarray(rot_vehicle_imu, dtype=float).reshape(4)
+        w = np.asarray(omega_vi_i, dtype=float).reshape(3)
+        if self._newest_gimbal is not None and self._newest_gimbal - t > self._jump_ns:
+            # the gimbal stream restarted: forget the old epoch; its new samples are
+            # kept for the IMU stream's restart unless that has already happened
+            self._gimbal.clear()
+            self._gimbal_order.clear()
+            imu = self._last_t if self._newest_imu is None else self._newest_imu
+            self._gimbal_new_epoch = self._newest_gimbal - imu <= self._jump_ns
+            self._newest_gimbal = None
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))) or not np.any(q):
+            self._flag(STATUS_NONFINITE)
+            self.counters.nonfinite += 1
+            self._note_gimbal_time(t)
+            self._release()
+            return
+        imu = self._last_t if self._newest_imu is None else self._newest_imu
+        stale = t < self._last_t and not self._gimbal_new_epoch
+        # far ahead of the IMU: a sample of an epoch the IMU stream has already left
+        ahead = t - imu > self._jump_ns and not self._gimbal_new_epoch
+        if t in self._gimbal or stale or ahead:
+            return
+        self._gimbal[t] = _Gimbal(quat_normalize(q), w.copy())
+        self._gimbal_order.append(t)
+        self._note_gimbal_time(t)
+        while len(self._gimbal_order) > self._max:
+            self._gimbal.pop(self._gimbal_order.popleft(), None)
+        self._release()
+
+    def advance(self, now_ns: int) -> None:
+        """Simulated time from ``/clock``: releases samples whose wait has expired."""
+        now = int(now_ns)
+        if self._now_ns is not None and self._now_ns - now > self._jump_ns:
+            self._flag(STATUS_CLOCK_JUMP)
+            self.counters.clock_jumps += 1
+            self._now_ns = now
+        else:
+            self._now_ns = now if self._now_ns is None else max(self._now_ns, now)
+        self._release()
+
+    def flush(self) -> None:
+        """Release every waiting sample now (end of stream)."""
+        while self._pending:
+            self._emit(self._pending.popleft(), None)
+
+    # -- output -----------------------------------------------------------------------
+    def take(self) -> list[Segment]:
+        """Segments released since the last call (possibly empty)."""
+        self._close_open()
+        out, self._segments = self._segments, []
+        return out
+
+    def take_events(self) -> int:
+        """``STATUS_*`` flags seen since the last call (and reset them)."""
+        ev, self.events = self.events, 0
+        return ev
+
+    @property
+    def pending(self) -> int:
+        """IMU samples waiting for their gimbal partner."""
+        return len(self._pending)
+
+    @property
+    def newest_released_ns(self) -> int:
+        """Stamp of the newest released (consumed) IMU sample."""
+        return self._last_t
+
+    # -- internals --------------------------------------------------------------------
+    def _flag(self, bit: int) -> None:
+        self.events |= bit
+
+    def _note_gimbal_time(self, t: int) -> None:
+        self._newest_gimbal = t if self._newest_gimbal is None else max(self._newest_gimbal, t)
+
+    def _horizon(self) -> int | None:
+        times = [x for x in (self._newest_imu, self._newest_gimbal, self._now_ns) if x is not None]
+        return max(times) if times else None
+
+    def _release(self) -> None:
+        horizon = self._horizon()
+        while self._pending:
+            s = self._pending[0]
+            g = self._gimbal.get(s.t_ns)
+            if g is not None:
+                self._emit(self._pending.popleft(), g)
+                continue
+            late = self._newest_gimbal is not None and self._newest_gimbal > s.t_ns
+            expired = horizon is not None and horizon - s.t_ns > self._timeout_ns
+            if late or expired or len(self._pending) > self._max:
+                self._emit(self._pending.popleft(), None)
+                continue
+            break
+
+    def _gimbal_for(self, t: int) -> NDArray:
+        """Interpolated or predicted gimbal attitude for an unpaired stamp."""
+        before = self._last_g
+        after = None
+        for tg in self._gimbal_order:
+            if tg > t and tg in self._gimbal:
+                after = (tg, self._gimbal[tg])
+                break
+        t0, g0 = before
+        if after is not None and t0 < t:
+            t1, g1 = after
+            return slerp(g0.q, g1.q, np.array((t - t0) / (t1 - t0)))
+        return quat_mul(g0.q, quat_from_rotvec(g0.omega * ((t - t0) / NS)))
+
+    def _emit(self, s: _Imu, g: _Gimbal | None) -> None:
+        status = s.status
+        if g is None:
+            q = self._gimbal_for(s.t_ns)
+            status |= STATUS_GIMBAL_MISSING
+            self.counters.gimbal_missing += 1
+            g_used = _Gimbal(np.asarray(q, dtype=float), np.zeros(3))
+        else:
+            q = g.q
+            g_used = g
+        if g is not None:
+            self._last_g = (s.t_ns, g)
+        self.counters.imu_samples += 1
+        self._flag(status)
+        if s.restart:
+            # the new start: its interval lies before it, so it only sets time and gimbal
+            self._close_open()
+            self._open = _Open(True, np.asarray(q, dtype=float).copy())
+            self._open.t.append(s.t_ns)
+            self._last_g = (s.t_ns, g_used)
+            self._carry_next = STATUS_CLOCK_JUMP
+            self._evict(s.t_ns)
+            return
+        status |= self._carry_next
+        self._carry_next = 0
+        dt = s.t_ns - self._last_t
+        bridged = bool(status & STATUS_NONFINITE)
+        if self._period_ns is not None and not bridged \
+                and dt > self.config.gap_threshold_periods * self._period_ns:
+            status |= STATUS_IMU_GAP
+            self.counters.gaps += 1
+            self._flag(STATUS_IMU_GAP)
+        if not bridged:
+            self._period_ns = dt if self._period_ns is None else min(self._period_ns, dt)
+        dt_s = dt / NS
+        o = self._open
+        o.t.append(s.t_ns)
+        o.dth.append(tuple(x * dt_s for x in s.omega))
+        o.dv.append(tuple(x * dt_s for x in s.accel))
+        o.q.append(np.asarray(q, dtype=float))
+        o.status.append(status)
+        self._last_t = s.t_ns
+        self._evict(s.t_ns)
+
+    def _evict(self, t: int) -> None:
+        """Gimbal samples at or before a released stamp are no longer needed (unless
+        they belong to a restarted gimbal stream waiting for the IMU's restart)."""
+        while not self._gimbal_new_epoch and self._gimbal_order \
+                and self._gimbal_order[0] <= t:
+            self._gimbal.pop(self._gimbal_order.popleft(), None)
+
+    def _close_open(self) -> None:
+        o = self._open
+        if len(o.t) > 1 or o.reset:
+            n = len(o.t) - 1
+            self._segments.append(Segment(
+                reset=o.reset, rot_vehicle_imu0=o.q0, t_ns=np.array(o.t, dtype=np.int64),
+                dtheta_b=np.array(o.dth, dtype=float).reshape(n, 3),
+                dv_b=np.array(o.dv, dtype=float).reshape(n, 3),
+                rot_vehicle_imu=np.array(o.q, dtype=float).reshape(n, 4),
+                status=np.array(o.status, dtype=np.int64)))
+        self._open = _Open(False, self._last_g[1].q.copy())
+        self._open.t.append(self._last_t)
+
+    def _clock_jump(self, t: int, w: tuple, a: tuple) -> None:
+        """A jump back: release what waits, then restart at the new sample's stamp.
+
+        The new sample waits for its gimbal partner like any other; released, it
+        opens a reset segment.
+        """
+        self._flag(STATUS_CLOCK_JUMP)
+        self.counters.clock_jumps += 1
+        self.flush()
+        self._close_open()
+        if not self._gimbal_new_epoch:
+            # the buffer holds the old epoch's gimbal samples: none may pair any more
+            self._gimbal.clear()
+            self._gimbal_order.clear()
+            self._newest_gimbal = None
+        self._gimbal_new_epoch = False
+        self._newest_imu = t
+        self._now_ns = None                        # the old epoch's /clock would expire all
+        self._last_t = t
+        self._period_ns = None
+        self._carry = 0
+        self._pending.append(_Imu(t, w, a, STATUS_CLOCK_JUMP, restart=True))
+        self._release()
+
+
+__all__ = ["StreamSync", "Segment"]
