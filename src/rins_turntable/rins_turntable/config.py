@@ -42,7 +42,7 @@ _BUILTIN_ONLY = ("rate_deg_s", "stop_s", "accel_deg_s2")
 
 @dataclass(frozen=True)
 class EncoderConfig:
-    """Validated ``turntable.encoder.*`` keys (see :class:`~rins_turntable.encoder.EncoderModel`)."""
+    """Validated ``turntable.encoder.*`` keys (see :class:`rins_turntable.encoder.EncoderModel`)."""
 
     resolution_arcsec: float = 0.0
     latency_s: float = 0.0

@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from rins_common.rotation import (quat_conj, quat_from_axis_angle, quat_mul, quat_to_dcm,
                                   quat_to_rotvec)
 from rins_common.units import DAY, DEG, NS
-from rins_turntable.schedule import (INNER, OUTER, PHASE_STOP, PHASE_TURN, Schedule, Step,
+from rins_turntable.schedule import (INNER, OUTER, PHASE_STOP, PHASE_TURN, Schedule,
                                      none, yuan16)
 
 W_R = 12.0 * DEG
@@ -258,7 +258,9 @@ def test_relative_rotation_same_piece_is_exact():
 def test_breakpoints_are_turn_starts_and_ends():
     s = yuan16()
     b = s.breakpoints(0, 2 * s.cycle_ns)
-    expect = sorted({(45 * k - 15) * NS for k in range(1, 33)} | {45 * k * NS for k in range(1, 32)})
+    starts = {(45 * k - 15) * NS for k in range(1, 33)}
+    ends = {45 * k * NS for k in range(1, 32)}  # the end of the 2nd cycle is not inside
+    expect = sorted(starts | ends)
     assert_array_equal(b, expect)
     assert s.breakpoints(31 * NS, 44 * NS).size == 0
     assert_array_equal(s.breakpoints(29 * NS, 46 * NS), [30 * NS, 45 * NS])

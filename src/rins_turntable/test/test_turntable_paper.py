@@ -200,7 +200,7 @@ def test_turn_trig_matches_cos_sin_wR_t(sched):
 
 
 def test_gsf_xz_patterns_eqs_12_13(sched):
-    """Gyro x reads Gsf_xz * omega_z: seen on e and n it is C[e|n, x] omega_z = w_R u_ce, w_R u_sn."""
+    """Gyro x reads Gsf_xz * omega_z; seen on e and n: C[e|n, x] omega_z = w_R u_ce, w_R u_sn."""
     t = np.arange(0.0, 720.0, 0.0625)
     st = sched.state(np.round(t * NS).astype(np.int64))
     c = quat_to_dcm(st.rot_vehicle_imu)
