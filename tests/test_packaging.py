@@ -117,18 +117,16 @@ def _undeclared(pkg: str) -> set[str]:
     return missing
 
 
-@pytest.mark.parametrize("pkg", [
-    pytest.param("rins_common", marks=pytest.mark.xfail(
-        strict=False, reason="rins_common/ros_params.py imports rclpy/rcl_interfaces, but "
-                             "rins_common is meant to be ROS-free (move that module into a ROS "
-                             "package, or declare the dependencies)")),
-    *PYTHON_PACKAGES[1:]])
+@pytest.mark.parametrize("pkg", PYTHON_PACKAGES)
 def test_imports_are_declared(pkg):
     assert not _undeclared(pkg), "\n".join(sorted(_undeclared(pkg)))
 
 
-def test_rins_common_manifest_is_ros_free():
-    assert exec_depends("rins_common") <= {"python3-numpy", "python3-scipy", "python3-yaml"}
+def test_rins_common_ros_dependencies_only_for_ros_params():
+    """rins_common's only ROS-aware module is ros_params (the nodes' parameter helper);
+    its manifest declares exactly what that module needs beyond numpy/scipy/yaml."""
+    assert exec_depends("rins_common") == {"python3-numpy", "python3-scipy", "python3-yaml",
+                                           "rclpy", "rcl_interfaces"}
 
 
 def test_rins_common_core_imports_without_ros():
