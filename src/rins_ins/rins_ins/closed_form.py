@@ -91,9 +91,17 @@ class Frequencies:
     foucault: float
 
     @classmethod
-    def at(cls, lat_rad: float, height_m: float = 0.0) -> "Frequencies":
+    def at(cls, lat_rad: float, height_m: float = 0.0, coupled: bool = False
+           ) -> "Frequencies":
+        """Frequencies at a site. ``coupled=True`` replaces ``w_s`` by
+        ``sqrt(w_s^2 + w_f^2)``, the Schuler frequency of the horizontal loop with the
+        Earth-rate coupling the classical responses neglect (the exact modes are
+        ``sqrt(w_s^2 + w_f^2) +- w_f``); the paper uses ``w_s``."""
         ws = 2.0 * math.pi / earth.schuler_period_s(lat_rad, height_m)
-        return cls(lat_rad, earth.OMEGA_IE, ws, earth.OMEGA_IE * math.sin(lat_rad))
+        wf = earth.OMEGA_IE * math.sin(lat_rad)
+        if coupled:
+            ws = math.hypot(ws, wf)
+        return cls(lat_rad, earth.OMEGA_IE, ws, wf)
 
 
 def step_response(axis: str, fr: Frequencies) -> Modal:
@@ -163,7 +171,8 @@ class Piece:
 
 
 def pieces(schedule: Schedule, duration_s: float, bias_b: ArrayLike,
-           k_b: ArrayLike | None = None) -> list[Piece]:
+           k_b: ArrayLike | None = None, asym_b: ArrayLike | None = None,
+           dyn_b: ArrayLike | None = None) -> list[Piece]:
     """The ENU gyro error of each schedule piece up to ``duration_s`` (Tables 1-2).
 
     Parameters
@@ -178,6 +187,10 @@ def pieces(schedule: Schedule, duration_s: float, bias_b: ArrayLike,
     k_b : (3, 3) array_like, optional
         Scale factor (diagonal) and misalignment (off-diagonal, row i column j =
         ``Gsf_ij``) matrix [-]: gyro i reads an extra ``sum_j k_ij w_j``.
+    asym_b : (3,) array_like, optional
+        Scale-factor asymmetry [-]: gyro i reads an extra ``asym_i / 2 |w_i|``.
+    dyn_b : (3, 3) array_like, optional
+        Dynamic misalignment [s/rad]: gyro i reads an extra ``sum_j D_ij |w_j| w_j``.
 
     Notes
     -----
@@ -188,6 +201,8 @@ def pieces(schedule: Schedule, duration_s: float, bias_b: ArrayLike,
     """
     bias_b = np.asarray(bias_b, dtype=float)
     k_b = np.zeros((3, 3)) if k_b is None else np.asarray(k_b, dtype=float)
+    asym_b = np.zeros(3) if asym_b is None else np.asarray(asym_b, dtype=float)
+    dyn_b = np.zeros((3, 3)) if dyn_b is None else np.asarray(dyn_b, dtype=float)
     p = schedule.pieces
     out: list[Piece] = []
     if schedule.cycle_ns == 0:
@@ -205,7 +220,8 @@ def pieces(schedule: Schedule, duration_s: float, bias_b: ArrayLike,
         rate = float(p.rate0[i]) if turn else 0.0
         q0 = quat_mul(quat_from_axis_angle(a, p.theta0[i]), p.q_turn0[i])
         omega_b = quat_rotate(quat_conj(q0), a) * rate       # turn rate in IMU axes
-        e_b = bias_b + k_b @ omega_b
+        e_b = (bias_b + k_b @ omega_b + 0.5 * asym_b * np.abs(omega_b)
+               + dyn_b @ (np.abs(omega_b) * omega_b))
         v0 = quat_rotate(q0, e_b)
         par = a * float(a @ v0)
         local.append((p.start_ns[i] / NS, p.end_ns[i] / NS, rate, par, v0 - par,
@@ -305,18 +321,68 @@ class ClosedForm:
 
 def latitude_error_m(schedule: Schedule, lat_rad: float, height_m: float, t_s: ArrayLike,
                      bias_b: ArrayLike, k_b: ArrayLike | None = None,
-                     include: Iterable[tuple[str, str]] | None = None) -> NDArray:
+                     include: Iterable[tuple[str, str]] | None = None,
+                     asym_b: ArrayLike | None = None, dyn_b: ArrayLike | None = None,
+                     coupled: bool = False) -> NDArray:
     """Closed-form latitude error in metres (``dlat (M + h)``) at ``t_s`` [s].
 
-    See :func:`pieces` for ``bias_b`` [rad/s] and ``k_b`` [-]; ``include`` as in
-    :class:`ClosedForm`.
+    See :func:`pieces` for the gyro terms (SI), :class:`ClosedForm` for ``include``,
+    :meth:`Frequencies.at` for ``coupled``.
     """
     t = np.atleast_1d(np.asarray(t_s, dtype=float))
     end = float(t.max()) if len(t) else 0.0
-    fr = Frequencies.at(lat_rad, height_m)
-    cf = ClosedForm(fr, pieces(schedule, end + 1e-9, bias_b, k_b), include)
+    fr = Frequencies.at(lat_rad, height_m, coupled)
+    cf = ClosedForm(fr, pieces(schedule, end + 1e-9, bias_b, k_b, asym_b, dyn_b), include)
     rm_h, _ = earth.principal_radii(lat_rad, height_m)
     return cf.latitude_error_rad(t) * float(rm_h)
+
+
+@dataclass(frozen=True)
+class GyroTerms:
+    """The gyro error terms the closed form covers, in SI (IMU axes).
+
+    ``bias`` [rad/s], ``k`` scale factor + misalignment [-], ``asym`` [-], ``dyn``
+    [s/rad]; ``other`` names the scenario's error terms outside the closed form.
+    """
+
+    bias: NDArray
+    k: NDArray
+    asym: NDArray
+    dyn: NDArray
+    other: tuple[str, ...]
+
+    @classmethod
+    def from_imu(cls, imu) -> "GyroTerms":
+        """From a resolved :class:`rins_imu_sim.config.ImuConfig` (random constants drawn,
+        e.g. :func:`rins_ins.analytic.deterministic_config`)."""
+        from rins_common.config import misalignment_matrix
+        from rins_common.units import ARCSEC, DEG_H, DEG_S, PPM
+
+        g, a = imu.gyro, imu.accel
+        k = misalignment_matrix(g.misalignment_arcsec, ARCSEC)
+        k[np.diag_indices(3)] = np.asarray(g.scale_factor_ppm) * PPM
+        dyn = misalignment_matrix(g.dynamic_misalignment_arcsec_per_deg_s, ARCSEC / DEG_S)
+        other = []
+        for name in ("g_sensitivity_deg_h_per_g", "bias_tc_deg_h_per_degc",
+                     "scale_factor_tc_ppm_per_degc"):
+            if any(getattr(g, name)):
+                other.append(f"imu.gyro.{name}")
+        if any(g.g_sensitivity_cross_deg_h_per_g.values()):
+            other.append("imu.gyro.g_sensitivity_cross_deg_h_per_g")
+        for name in ("bias_ug", "scale_factor_ppm", "scale_factor_asymmetry_ppm",
+                     "quadratic_ug_per_g2", "bias_tc_ug_per_degc",
+                     "scale_factor_tc_ppm_per_degc"):
+            if any(getattr(a, name)):
+                other.append(f"imu.accel.{name}")
+        if any(a.misalignment_arcsec.values()):
+            other.append("imu.accel.misalignment_arcsec")
+        return cls(np.asarray(g.bias_deg_h) * DEG_H, k,
+                   np.asarray(g.scale_factor_asymmetry_ppm) * PPM, dyn, tuple(other))
+
+    @property
+    def any(self) -> bool:
+        return bool(np.any(self.bias) or np.any(self.k) or np.any(self.asym)
+                    or np.any(self.dyn))
 
 
 def cycle_times_s(schedule: Schedule, duration_s: float) -> NDArray:
@@ -327,6 +393,6 @@ def cycle_times_s(schedule: Schedule, duration_s: float) -> NDArray:
     return np.arange(n + 1) * period
 
 
-__all__ = ["Modal", "Frequencies", "step_response", "modulated_response", "Piece", "pieces",
+__all__ = ["Modal", "Frequencies", "GyroTerms", "step_response", "modulated_response", "Piece", "pieces",
            "ClosedForm", "latitude_error_m", "cycle_times_s", "PAPER_FIG2", "PAPER_FIG3",
            "AXES", "KINDS"]

@@ -1,0 +1,302 @@
+"""``./rins analyze``: the analytic error model beside the simulation (the paper's Figs. 2-3).
+
+For a scenario it evaluates
+
+* **M&S**: the navigation equations simulated (the batch engine,
+  :func:`rins_tools.batch.simulate`, the same cores as the node graph);
+* **linear model**: the linear error model of eqs. (1)-(2) driven by every
+  deterministic IMU error term (:func:`rins_ins.analytic.run_linear_model`);
+* **closed form** ("Equation"): the paper's superposed responses (eqs. 16-46,
+  :mod:`rins_ins.closed_form`), evaluated once per 720 s cycle as the paper plots,
+  in full and with the paper's truncation (eq. 27 for Fig. 2, eq. 43 for Fig. 3),
+
+and writes to ``--out`` (default ``bags/analysis-<scenario>-<UTC time>/``):
+
+* ``latitude.png``: latitude error vs time, the three curves with the once-per-cycle
+  samples (squares: M&S, triangles: closed form), as Figs. 2 and 3;
+* ``position.png``: latitude/longitude error [m], [arcsec] and radial error [nmi]
+  of M&S and the linear model;
+* ``analysis.txt``: the table of peaks and agreements (also printed);
+* ``cycles.csv``: the once-per-cycle samples of every curve.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rins_common.errors import UserError
+from rins_common.units import NS
+
+
+@dataclass
+class Curve:
+    """A latitude/longitude error history: times [s], north/east errors [m]."""
+
+    label: str
+    t_s: NDArray
+    north_m: NDArray
+    east_m: NDArray | None = None
+    wall_s: float = 0.0
+
+
+@dataclass
+class Analysis:
+    """Everything ``analyze`` computed (what the table and the plots show)."""
+
+    scenario: object
+    linear: Curve
+    ms: Curve | None
+    ms_note: str
+    cycle_t_s: NDArray
+    closed: NDArray | None            # full closed form at the cycle samples [m]
+    closed_paper: NDArray | None      # the paper's truncation at the cycle samples [m]
+    closed_dense: Curve | None        # full closed form every 60 s (for the plot)
+    closed_note: str
+    rows: list[tuple[str, str]] = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------- pieces
+def simulate_ms(scenario) -> tuple[Curve | None, str]:
+    """The M&S curve: one call to the batch engine. ``(None, reason)`` if unavailable."""
+    try:
+        from rins_tools.batch import simulate
+    except ImportError as exc:   # the batch engine is another package's work in progress
+        return None, f"M&S not run: the batch engine is not available ({exc})"
+    t0 = time.perf_counter()
+    res = simulate(scenario)
+    errs = res.errors
+    get = (lambda k: errs[k]) if isinstance(errs, dict) else (lambda k: getattr(errs, k))
+    t_s = np.asarray(res.t_ns, dtype=np.int64) / NS
+    curve = Curve("M&S (navigation equations)", np.concatenate([[0.0], t_s]),
+                  np.concatenate([[0.0], np.asarray(get("lat_error_m"), dtype=float)]),
+                  np.concatenate([[0.0], np.asarray(get("lon_error_m"), dtype=float)]),
+                  wall_s=time.perf_counter() - t0)
+    return curve, ""
+
+
+def closed_form_curves(scenario, t_cycle_s: NDArray, dense_step_s: float = 60.0):
+    """Full and paper-truncated closed form at the cycle samples, full every 60 s.
+
+    Returns ``(full, paper, dense_curve, note)``; arrays are None when the closed form
+    does not apply (acceleration-limited turns, or no gyro term it covers).
+    """
+    from rins_ins import closed_form as cf
+    from rins_ins.analytic import deterministic_config
+
+    imu = deterministic_config(scenario.imu)
+    terms = cf.GyroTerms.from_imu(imu)
+    site = scenario.site
+    sched = scenario.turntable.schedule()
+    notes = []
+    if terms.other:
+        notes.append("not in the closed form (linear model only): " + ", ".join(terms.other))
+    if not terms.any:
+        return None, None, None, "; ".join(["no gyro term the closed form covers"] + notes)
+    dur = float(scenario.duration_s)
+    dense_t = np.arange(0.0, dur + 1e-9, dense_step_s)
+    try:
+        args = dict(bias_b=terms.bias, k_b=terms.k, asym_b=terms.asym, dyn_b=terms.dyn)
+        full = cf.latitude_error_m(sched, site.lat_rad, site.height_m, t_cycle_s, **args)
+        dense = cf.latitude_error_m(sched, site.lat_rad, site.height_m, dense_t, **args)
+        include = paper_truncation(terms)
+        paper = (cf.latitude_error_m(sched, site.lat_rad, site.height_m, t_cycle_s,
+                                     include=include, **args) if include else None)
+    except ValueError as exc:
+        return None, None, None, f"closed form not applicable: {exc}"
+    return full, paper, Curve("closed form (every 60 s)", dense_t, dense), "; ".join(notes)
+
+
+def paper_truncation(terms) -> frozenset | None:
+    """The inputs the paper keeps: eq. (27) for a bias alone, eq. (43) for a
+    misalignment alone; None when the scenario is neither (no paper curve)."""
+    from rins_ins import closed_form as cf
+
+    only_bias = not (np.any(terms.k) or np.any(terms.asym) or np.any(terms.dyn))
+    only_mis = not (np.any(terms.bias) or np.any(terms.asym) or np.any(terms.dyn))
+    if only_bias:
+        return cf.PAPER_FIG2
+    if only_mis:
+        return cf.PAPER_FIG3
+    return None
+
+
+def _at(t_query: NDArray, t: NDArray, v: NDArray) -> NDArray:
+    """Values of a series at the query times (exact stamps; nan where missing)."""
+    idx = np.searchsorted(t, t_query)
+    idx = np.clip(idx, 0, len(t) - 1)
+    ok = np.abs(t[idx] - t_query) < 1e-6
+    return np.where(ok, v[idx], np.nan)
+
+
+def analyze(scenario, with_ms: bool = True) -> Analysis:
+    """Evaluate M&S, the linear model and the closed form for ``scenario``."""
+    from rins_ins import closed_form as cf
+    from rins_ins.analytic import run_linear_model
+
+    lin = run_linear_model(scenario)
+    linear = Curve("linear model (eqs. 1-2)", lin.t_s, lin.north_m, lin.east_m, lin.wall_s)
+    if with_ms:
+        ms, ms_note = simulate_ms(scenario)
+    else:
+        ms, ms_note = None, "M&S not run (--no-simulation)"
+    sched = scenario.turntable.schedule()
+    t_cyc = cf.cycle_times_s(sched, float(scenario.duration_s))
+    t0 = time.perf_counter()
+    full, paper, dense, note = closed_form_curves(scenario, t_cyc)
+    if dense is not None:
+        dense.wall_s = time.perf_counter() - t0
+    a = Analysis(scenario, linear, ms, ms_note, t_cyc, full, paper, dense, note)
+    a.rows = table_rows(a)
+    return a
+
+
+def _peak(t: NDArray, v: NDArray) -> tuple[float, float]:
+    i = int(np.nanargmax(np.abs(v)))
+    return float(v[i]), float(t[i])
+
+
+def table_rows(a: Analysis) -> list[tuple[str, str]]:
+    """``(name, value)`` rows of the text table."""
+    rows: list[tuple[str, str]] = []
+    sc = a.scenario
+    rows.append(("scenario", f"{sc.name}: {sc.description}"))
+    rows.append(("duration", f"{sc.duration_s:g} s ({sc.duration_s / 3600:.2f} h), "
+                 f"IMU {sc.imu.rate_hz:g} Hz, sequence {sc.turntable.sequence}"))
+    lin = a.linear
+    peak_lin, t_lin = _peak(lin.t_s, lin.north_m)
+    rows.append(("peak |lat error| linear model",
+                 f"{abs(peak_lin):.4g} m ({peak_lin:+.4g} m at {t_lin / 3600:.2f} h); "
+                 f"computed in {lin.wall_s:.2f} s"))
+    if lin.east_m is not None:
+        pe, te = _peak(lin.t_s, lin.east_m)
+        rows.append(("peak |lon error| linear model", f"{abs(pe):.4g} m at {te / 3600:.2f} h"))
+    ref_peak = abs(peak_lin)
+    if a.ms is not None:
+        peak_ms, t_ms = _peak(a.ms.t_s, a.ms.north_m)
+        ref_peak = abs(peak_ms)
+        rows.append(("peak |lat error| M&S", f"{abs(peak_ms):.4g} m ({peak_ms:+.4g} m at "
+                     f"{t_ms / 3600:.2f} h); simulated in {a.ms.wall_s:.1f} s"))
+        lin_at = _at(a.ms.t_s, lin.t_s, lin.north_m)
+        d = np.nanmax(np.abs(lin_at - a.ms.north_m))
+        rows.append(("max |linear - M&S| (lat)", f"{d:.4g} m = {100 * d / ref_peak:.3f} % of "
+                     "the M&S peak"))
+        if a.ms.east_m is not None and lin.east_m is not None:
+            lon_at = _at(a.ms.t_s, lin.t_s, lin.east_m)
+            pe_ms = np.nanmax(np.abs(a.ms.east_m))
+            d = np.nanmax(np.abs(lon_at - a.ms.east_m))
+            rows.append(("max |linear - M&S| (lon)", f"{d:.4g} m = {100 * d / pe_ms:.3f} % of "
+                         "the M&S peak"))
+    else:
+        rows.append(("M&S", a.ms_note))
+    lin_cyc = _at(a.cycle_t_s, lin.t_s, lin.north_m)
+    if a.closed is not None:
+        pc, tc = _peak(a.cycle_t_s, a.closed)
+        rows.append(("peak |lat error| closed form", f"{abs(pc):.4g} m at {tc / 3600:.2f} h "
+                     f"({len(a.cycle_t_s)} cycle samples)"))
+        d = np.nanmax(np.abs(a.closed - lin_cyc))
+        rows.append(("max |closed form - linear| at cycles",
+                     f"{d:.4g} m = {100 * d / ref_peak:.2f} % of the peak"))
+        if a.ms is not None:
+            ms_cyc = _at(a.cycle_t_s, a.ms.t_s, a.ms.north_m)
+            d = np.nanmax(np.abs(a.closed - ms_cyc))
+            rows.append(("max |closed form - M&S| at cycles",
+                         f"{d:.4g} m = {100 * d / ref_peak:.2f} % of the peak"))
+    if a.closed_paper is not None:
+        pp, tp = _peak(a.cycle_t_s, a.closed_paper)
+        d = np.nanmax(np.abs(a.closed_paper - lin_cyc))
+        rows.append(("closed form, paper's truncation",
+                     f"peak {abs(pp):.4g} m at {tp / 3600:.2f} h; max |paper - linear| "
+                     f"{d:.4g} m = {100 * d / ref_peak:.2f} % of the peak"))
+    if a.closed_note:
+        rows.append(("closed form note", a.closed_note))
+    return rows
+
+
+def format_table(rows: list[tuple[str, str]]) -> str:
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows) + "\n"
+
+
+def write_outputs(a: Analysis, out: Path) -> list[Path]:
+    """The PNGs, the table and the cycle samples under ``out``."""
+    from rins_tools import plots
+
+    out.mkdir(parents=True, exist_ok=True)
+    sc = a.scenario
+    site = sc.site
+    lin, ms = a.linear, a.ms
+    series = []
+    if ms is not None:
+        series.append(plots.Series.from_metres(ms.label, ms.t_s, ms.north_m, ms.east_m, site,
+                                               color="black", lw=1.2))
+    series.append(plots.Series.from_metres(lin.label, lin.t_s, lin.north_m, lin.east_m, site,
+                                           color="tab:blue", lw=1.0, ls="--"))
+    samples = []
+    if ms is not None:
+        samples.append(("M&S, once per cycle", a.cycle_t_s,
+                        _at(a.cycle_t_s, ms.t_s, ms.north_m),
+                        {"marker": "s", "color": "black", "mfc": "none"}))
+    if a.closed is not None:
+        samples.append(("Equation (closed form), once per cycle", a.cycle_t_s, a.closed,
+                        {"marker": "^", "color": "tab:red", "ls": "-", "lw": 1.0}))
+    if a.closed_paper is not None:
+        samples.append(("Equation, the paper's truncation", a.cycle_t_s, a.closed_paper,
+                        {"marker": "v", "color": "tab:orange", "ls": ":", "lw": 1.0}))
+    title = f"{sc.name}: latitude error (M&S, linear model, closed form)"
+    paths = [plots.comparison_figure(series, "lat_m", title, out / "latitude.png", samples)]
+    paths.append(plots.error_figure(series, ("lat_m", "lon_m", "lat_arcsec", "lon_arcsec",
+                                             "radial_nmi"), f"{sc.name}: position error",
+                                    out / "position.png"))
+    txt = format_table(a.rows)
+    (out / "analysis.txt").write_text(txt)
+    paths.append(out / "analysis.txt")
+    cols = {"t_s": a.cycle_t_s, "linear_m": _at(a.cycle_t_s, lin.t_s, lin.north_m)}
+    if ms is not None:
+        cols["ms_m"] = _at(a.cycle_t_s, ms.t_s, ms.north_m)
+    if a.closed is not None:
+        cols["closed_form_m"] = a.closed
+    if a.closed_paper is not None:
+        cols["closed_form_paper_m"] = a.closed_paper
+    data = np.column_stack(list(cols.values()))
+    np.savetxt(out / "cycles.csv", data, delimiter=",", header=",".join(cols), comments="",
+               fmt="%.9g")
+    paths.append(out / "cycles.csv")
+    return paths
+
+
+def default_out_dir(scenario_name: str) -> Path:
+    """``bags/analysis-<scenario>-<UTC time>/`` under the repository (``$RINS_ROOT``) or
+    the working directory."""
+    root = Path(os.environ.get("RINS_ROOT", "."))
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in scenario_name)
+    return root / "bags" / f"analysis-{safe}-{stamp}"
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """Entry point of ``./rins analyze`` (see the module doc)."""
+    from rins_tools.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, getattr(args, "overrides", []) or [],
+                             args.duration)
+    out = Path(args.out) if args.out else default_out_dir(scenario.name)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out: {str(out)!r} exists and is not a directory")
+    a = analyze(scenario, with_ms=not getattr(args, "no_simulation", False))
+    paths = write_outputs(a, out)
+    sys.stdout.write(format_table(a.rows))
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+__all__ = ["cmd_analyze", "analyze", "simulate_ms", "closed_form_curves", "write_outputs",
+           "format_table", "Analysis", "Curve", "default_out_dir"]
