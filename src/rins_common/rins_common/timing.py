@@ -48,13 +48,28 @@ def sample_times_ns(rate_hz: float, k0: int, k1: int) -> NDArray:
         raise ValueError(f"rate_hz must be > 0, got {rate_hz!r}")
     if k1 < k0:
         raise ValueError(f"empty or reversed range k0={k0}, k1={k1}")
-    k = np.arange(int(k0), int(k1), dtype=np.int64)
+    return stamps_of(rate_hz, np.arange(int(k0), int(k1), dtype=np.int64))
+
+
+def stamps_of(rate_hz: float, k: NDArray) -> NDArray:
+    """Stamps ``t_k`` [ns] of the sample numbers ``k`` (int64 array, any order)."""
+    k = np.asarray(k, dtype=np.int64)
     r = float(rate_hz)
     if r.is_integer():
         ri = int(r)
         # exact: round(k * NS / ri), ties rounded up (k, NS, ri > 0)
         return (k * NS + ri // 2) // ri
     return np.round(k * (NS / r)).astype(np.int64)
+
+
+def sample_counts(rate_hz: float, t_ns: NDArray) -> NDArray:
+    """Vectorised :func:`sample_index`: samples with stamp ``<= t_ns`` (int64, t >= 0)."""
+    t = np.asarray(t_ns, dtype=np.int64)
+    k = np.floor(t * (float(rate_hz) / NS)).astype(np.int64) + 1
+    # the float estimate is at most one step off; correct it against the exact stamps
+    k = np.where(stamps_of(rate_hz, k) > t, k - 1, k)
+    k = np.where(stamps_of(rate_hz, k + 1) <= t, k + 1, k)
+    return k
 
 
 def sample_index(rate_hz: float, t_ns: int) -> int:

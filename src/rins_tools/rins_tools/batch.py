@@ -1,0 +1,239 @@
+"""The batch engine: the graph's physics in one process, for days and weeks (ROS-free core).
+
+``./rins batch`` runs exactly the code paths of the three nodes, chunk by chunk, with
+no middleware in between::
+
+    schedule (rins_turntable)  ->  Truth.increments, ImuModel.measure (rins_imu_sim)
+        -> the /rins/imu/data_raw wire form (interval means, back to increments)
+        -> encoder readings of the gimbal (rins_turntable.encoder)
+        -> Navigator.update (rins_ins; compiled strapdown kernel)
+        -> errors against truth at the output stamps (rins_ins.outputs)
+
+Each chunk is vectorised (truth, errors, noise, un-rotation); only the strapdown
+recursion is sequential, and it is compiled. Memory is bounded by the chunk size
+whatever the duration; results do not depend on the chunk size (every sequential
+state is carried, every noise source has its own generator).
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rins_common.units import NS
+from rins_imu_sim.model import ImuModel
+from rins_common.timing import sample_counts, sample_index, sample_times_ns
+from rins_imu_sim.truth import Truth, truth_state
+from rins_ins.navigator import Navigator, NavSolution
+from rins_ins.outputs import TruthSample, nav_errors
+from rins_turntable.encoder import EncoderModel
+from rins_turntable.schedule import GimbalSample
+
+from .scenario import Scenario
+
+#: Default number of IMU samples per chunk: large enough that the Python overhead per
+#: chunk vanishes, small enough for a few tens of MB of working arrays.
+DEFAULT_CHUNK = 1 << 17
+
+
+def wire_increments(t_ns: NDArray, dtheta: NDArray, dv: NDArray) -> tuple[NDArray, NDArray]:
+    """Increments after the trip through ``sensor_msgs/Imu`` (interval means and back).
+
+    The IMU node publishes ``dtheta / dt`` and ``dv / dt``; the INS multiplies by the
+    ``dt`` of consecutive stamps. Doing the same here keeps batch and graph equal to
+    the last bit, not merely to rounding.
+    """
+    dt = (np.diff(t_ns) / NS)[:, None]
+    return (dtheta / dt) * dt, (dv / dt) * dt
+
+
+@dataclass
+class NavErrors:
+    """The NavError fields at M output stamps as columns (what the graph publishes).
+
+    ``fields`` holds the arrays of :func:`rins_ins.outputs.nav_errors`; ``status`` and
+    the counters are those of a clean stream (the batch path has no faulty input).
+    """
+
+    t_ns: NDArray
+    fields: dict[str, NDArray]
+    imu_samples: NDArray
+
+    def __getattr__(self, name: str) -> NDArray:
+        try:
+            return self.__dict__["fields"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    @property
+    def status(self) -> NDArray:
+        return np.zeros(len(self.t_ns), dtype=np.int64)
+
+    @property
+    def gimbal_missing(self) -> NDArray:
+        return np.zeros(len(self.t_ns), dtype=np.int64)
+
+    @classmethod
+    def concatenate(cls, parts: list["NavErrors"]) -> "NavErrors":
+        if not parts:
+            return cls(np.zeros(0, dtype=np.int64), {}, np.zeros(0, dtype=np.int64))
+        keys = parts[0].fields.keys()
+        return cls(np.concatenate([p.t_ns for p in parts]),
+                   {k: np.concatenate([p.fields[k] for p in parts]) for k in keys},
+                   np.concatenate([p.imu_samples for p in parts]))
+
+
+def errors_against_truth(sol: NavSolution, site, rate_hz: float) -> NavErrors:
+    """NavError columns of a solution against the moored truth at its stamps."""
+    tr = truth_state(site, sol.t_ns)
+    fields = nav_errors(sol.lat_rad, sol.lon_rad, sol.height_m, sol.vel_n, sol.rot_n_vehicle,
+                        TruthSample(tr.lat_rad, tr.lon_rad, tr.height_m, tr.vel_n,
+                                    tr.rot_n_vehicle))
+    counts = sample_counts(rate_hz, sol.t_ns)
+    return NavErrors(sol.t_ns, fields, counts)
+
+
+@dataclass
+class Chunk:
+    """What one chunk produced: the vehicle solution and its errors at the output stamps."""
+
+    solution: NavSolution
+    errors: NavErrors
+    gimbal: GimbalSample      # encoder readings at the output stamps
+    k0: int
+    k1: int
+
+
+@dataclass
+class BatchResult:
+    """Errors at every output stamp of a batch run plus counts (arrays of length M)."""
+
+    scenario: Scenario
+    t_ns: NDArray
+    errors: NavErrors
+    imu_samples: int
+    gimbal_samples: int
+    wall_s: float
+    chunks: int = 0
+    extra: dict = field(default_factory=dict)
+
+
+class BatchEngine:
+    """Turntable, IMU and INS cores in one process, stepped chunk by chunk.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The validated scenario.
+    chunk_samples : int
+        IMU samples per chunk (any value gives the same numbers, see the tests).
+    """
+
+    def __init__(self, scenario: Scenario, chunk_samples: int = DEFAULT_CHUNK):
+        if chunk_samples < 1:
+            raise ValueError(f"chunk_samples must be >= 1, got {chunk_samples}")
+        self.scenario = scenario
+        self.chunk_samples = int(chunk_samples)
+        self.rate_hz = scenario.imu.rate_hz
+        self.schedule = scenario.turntable.schedule()
+        enc = scenario.turntable.encoder
+        self.encoder = EncoderModel(enc.resolution_arcsec, enc.latency_s)
+        self.truth = Truth(self.schedule, scenario.site)
+        self.imu = ImuModel(scenario.imu)
+        self.nav = Navigator(scenario.site, scenario.ins)
+        self.n_samples = sample_index(self.rate_hz, int(round(scenario.duration_s * NS)))
+        self.k = 0
+
+    def gimbal_reading(self, t_ns: NDArray) -> NDArray:
+        """``rot_vehicle_imu`` reported by the encoders at ``t_ns``, (N, 4)."""
+        return self.encoder.read(self.schedule, t_ns).rot_vehicle_imu
+
+    def chunks(self) -> Iterator[Chunk]:
+        """Run to the end of the scenario, yielding each chunk's outputs."""
+        while self.k < self.n_samples:
+            k0 = self.k
+            k1 = min(k0 + self.chunk_samples, self.n_samples)
+            t = sample_times_ns(self.rate_hz, k0, k1 + 1)       # N+1 interval boundaries
+            dth_true, dv_true = self.truth.increments(t)
+            dth_meas, dv_meas, _temp = self.imu.measure(t, dth_true, dv_true)
+            dth, dv = wire_increments(t, dth_meas, dv_meas)
+            sol = self.nav.update(t, dth, dv, self.gimbal_reading)
+            errs = errors_against_truth(sol, self.scenario.site, self.rate_hz)
+            self.k = k1
+            yield Chunk(solution=sol, errors=errs, gimbal=self.encoder.read(self.schedule, sol.t_ns),
+                        k0=k0, k1=k1)
+
+
+def simulate(scenario: Scenario, chunk_samples: int = DEFAULT_CHUNK,
+             on_chunk: Callable[[Chunk], None] | None = None,
+             progress: Callable[[float, float], None] | None = None,
+             engine: "BatchEngine | None" = None) -> BatchResult:
+    """Run a scenario in batch; return the errors at every output stamp.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The validated scenario.
+    chunk_samples : int
+        IMU samples per chunk.
+    on_chunk : callable, optional
+        Called with every :class:`Chunk` (e.g. to write a bag).
+    progress : callable, optional
+        ``progress(simulated_s, total_s)`` after every chunk.
+    engine : BatchEngine, optional
+        A prepared engine (e.g. to read its IMU error model first); default a new one.
+    """
+    wall0 = time.perf_counter()
+    engine = engine or BatchEngine(scenario, chunk_samples)
+    parts: list[NavErrors] = []
+    n_chunks = 0
+    for chunk in engine.chunks():
+        parts.append(chunk.errors)
+        n_chunks += 1
+        if on_chunk is not None:
+            on_chunk(chunk)
+        if progress is not None:
+            progress(engine.nav.t_ns / NS, scenario.duration_s)
+    errors = NavErrors.concatenate(parts)
+    return BatchResult(scenario=scenario, t_ns=errors.t_ns, errors=errors,
+                       imu_samples=engine.n_samples, gimbal_samples=engine.n_samples,
+                       wall_s=time.perf_counter() - wall0, chunks=n_chunks)
+
+
+class ProgressBar:
+    """A one-line terminal progress bar (only when stderr is a terminal, and only for
+    runs longer than a couple of seconds)."""
+
+    def __init__(self, label: str, stream=sys.stderr, delay_s: float = 2.0):
+        self.label = label
+        self.stream = stream
+        self.t0 = time.perf_counter()
+        self.delay_s = delay_s
+        self.shown = False
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+        self._last = 0.0
+
+    def __call__(self, done_s: float, total_s: float) -> None:
+        now = time.perf_counter()
+        wall = now - self.t0
+        if not self.tty or wall < self.delay_s or now - self._last < 0.2:
+            return
+        self._last = now
+        frac = min(1.0, done_s / total_s) if total_s > 0 else 1.0
+        eta = wall * (1.0 - frac) / frac if frac > 0 else math.inf
+        bar = "#" * int(30 * frac)
+        self.stream.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  "
+                          f"{done_s / 3600:8.2f} h of {total_s / 3600:.2f} h  "
+                          f"{done_s / wall if wall else 0:9.0f}x  ETA {eta:5.0f} s ")
+        self.stream.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            self.stream.write("\n")
+            self.stream.flush()
