@@ -424,7 +424,7 @@ class NavErrorInputs:
         self._next_step = 0
 
     def _find_period(self) -> int | None:
-        from rins_imu_sim.timing import sample_times_ns
+        from rins_common.timing import sample_times_ns
 
         rate = self.rate_hz
         if self.schedule.cycle_ns == 0:
@@ -448,7 +448,7 @@ class NavErrorInputs:
     def _samples(self, model, k0: int, k1: int) -> NDArray:
         """ENU error increments (N, 6) of samples k0+1..k1 (rad, m/s)."""
         from rins_common.rotation import quat_mul
-        from rins_imu_sim.timing import sample_times_ns
+        from rins_common.timing import sample_times_ns
 
         t = sample_times_ns(self.rate_hz, k0, k1 + 1)
         dth, dv = self._truth.increments(t)
@@ -586,7 +586,7 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     import time
 
     t_start = time.perf_counter()
-    from rins_imu_sim.timing import sample_times_ns
+    from rins_common.timing import sample_times_ns
 
     site, ins, imu = scenario.site, scenario.ins, scenario.imu
     dur = float(scenario.duration_s if duration_s is None else duration_s)
@@ -597,15 +597,17 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     inputs = NavErrorInputs(scenario.turntable.schedule(), site, deterministic_config(imu), m)
     model = LinearErrorModel(site, m / rate, ins.vertical, initial_state(site, ins))
     states = [model.x[None, :].copy()]
+    stamps = [np.zeros(1, dtype=np.int64)]
     for j0 in range(0, n_full, chunk_steps):
         j1 = min(n_full, j0 + chunk_steps)
         states.append(model.step(inputs.steps(j0, j1)))
-    knots = list(range(0, n_full * m + 1, m))
+        # grid times = the stamps of every m-th sample (the one stamp helper)
+        stamps.append(sample_times_ns(rate, j0 * m + 1, j1 * m + 1)[m - 1::m])
     if rem:
         states.append(model.step(inputs.partial(n_full, rem), h=rem / rate))
-        knots.append(n_samples)
+        stamps.append(sample_times_ns(rate, n_samples, n_samples + 1))
     x = np.concatenate(states)
-    t_ns = sample_times_ns(rate, 0, n_samples + 1)[np.asarray(knots)]
+    t_ns = np.concatenate(stamps)
     north, east, up = position_errors_m(site, x)
     return LinearModelResult(t_ns=t_ns, states=x, north_m=north, east_m=east, up_m=up,
                              lat_error_arcsec=x[:, I_DLAT] / ARCSEC,
@@ -833,7 +835,7 @@ class CovarianceTracker:
         return out
 
     def _locate(self, t_ns: int) -> tuple[int, int]:
-        from rins_imu_sim.timing import sample_index
+        from rins_common.timing import sample_index
         k = sample_index(self.rate_hz, int(t_ns))
         return divmod(max(k, 0), self.m)
 
