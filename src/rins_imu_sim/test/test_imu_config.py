@@ -82,3 +82,17 @@ def test_docs_document_every_key():
     text = DOCS.read_text()
     for path, _ in iter_keys(SECTION):
         assert f"`imu.{path}`" in text, f"docs/imu.md does not document imu.{path}"
+
+
+def test_example_parameters_file_is_valid():
+    from rins_common.site import Site
+    from rins_turntable.config import TurntableConfig
+
+    path = Path(__file__).resolve().parents[1] / "config" / "imu_sim.params.yaml"
+    params = dict(yaml.safe_load(path.read_text())["imu_sim"]["ros__parameters"])
+    params.pop("use_sim_time")
+    params.pop("output_rate_hz")
+    site = Site.from_dict(params.pop("site"))
+    TurntableConfig.from_dict(params.pop("turntable"))
+    cfg = ImuConfig.from_dict(params, prefix="")
+    assert cfg.gyro.misalignment_arcsec["xz"] == 5.0 and site.latitude_deg == 36.0

@@ -193,3 +193,25 @@ def test_white_noise_psd_for_the_message_covariances():
     assert arw2 == pytest.approx((0.001 * DEG_RTH) ** 2)
     assert vrw2 == pytest.approx((5.0 * UG_RTHZ) ** 2)
     assert NS == 10**9
+
+
+def test_compiled_kernels_equal_the_interpreted_reference(monkeypatch):
+    """numba-compiled and plain-Python kernels (rins_common.jit) give the same numbers."""
+    import rins_imu_sim.model as model_mod
+    import rins_imu_sim.truth as truth_mod
+
+    if not hasattr(model_mod._kernel, "py_func"):
+        pytest.skip("numba not in use (RINS_NO_JIT or not installed): nothing to compare")
+    cfg = ImuConfig.from_dict(NAVGRADE_LIKE)
+    t = sample_times_ns(100.0, 2900, 3201)              # across the start of turn 1
+    compiled = Truth(yuan16(), Site()).increments(t)
+    out_c = ImuModel(cfg).measure(t, *compiled)
+    monkeypatch.setattr(model_mod, "_kernel", model_mod._kernel.py_func)
+    monkeypatch.setattr(truth_mod, "_combine", truth_mod._combine.py_func)
+    interpreted = Truth(yuan16(), Site()).increments(t)
+    out_i = ImuModel(cfg).measure(t, *interpreted)
+    for c, i in zip(compiled, interpreted):
+        np.testing.assert_array_equal(c, i)
+    for c, i in zip(out_c, out_i):
+        # IEEE arithmetic without fast-math: identical up to libm's exp/sin (<= 1 ulp)
+        np.testing.assert_allclose(c, i, rtol=1e-15, atol=0)
