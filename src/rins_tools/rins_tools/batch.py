@@ -36,6 +36,10 @@ from rins_turntable.schedule import GimbalSample
 
 from .scenario import Scenario
 
+#: NavError columns a batch run keeps in memory (summary, plots, tests).
+KEEP_COLUMNS: tuple[str, ...] = ("lat_error_m", "lon_error_m", "height_error_m",
+                                 "radial_error_m", "heading_error_rad", "velocity_error_enu")
+
 #: Default number of IMU samples per chunk: large enough that the Python overhead per
 #: chunk vanishes, small enough for a few tens of MB of working arrays.
 DEFAULT_CHUNK = 1 << 17
@@ -77,6 +81,10 @@ class NavErrors:
     @property
     def gimbal_missing(self) -> NDArray:
         return np.zeros(len(self.t_ns), dtype=np.int64)
+
+    def select(self, keys: tuple[str, ...]) -> "NavErrors":
+        """The same stamps with only the columns ``keys``."""
+        return NavErrors(self.t_ns, {k: self.fields[k] for k in keys}, self.imu_samples)
 
     @classmethod
     def concatenate(cls, parts: list["NavErrors"]) -> "NavErrors":
@@ -172,7 +180,8 @@ class BatchEngine:
 def simulate(scenario: Scenario, chunk_samples: int = DEFAULT_CHUNK,
              on_chunk: Callable[[Chunk], None] | None = None,
              progress: Callable[[float, float], None] | None = None,
-             engine: "BatchEngine | None" = None) -> BatchResult:
+             engine: "BatchEngine | None" = None,
+             keep: tuple[str, ...] = KEEP_COLUMNS) -> BatchResult:
     """Run a scenario in batch; return the errors at every output stamp.
 
     Parameters
@@ -187,18 +196,23 @@ def simulate(scenario: Scenario, chunk_samples: int = DEFAULT_CHUNK,
         ``progress(simulated_s, total_s)`` after every chunk.
     engine : BatchEngine, optional
         A prepared engine (e.g. to read its IMU error model first); default a new one.
+    keep : tuple of str
+        NavError columns kept for the whole run (memory grows with the output count only
+        by these); the others reach ``on_chunk`` and are dropped.
     """
     wall0 = time.perf_counter()
     engine = engine or BatchEngine(scenario, chunk_samples)
     parts: list[NavErrors] = []
     n_chunks = 0
     for chunk in engine.chunks():
-        parts.append(chunk.errors)
+        parts.append(chunk.errors.select(keep))
         n_chunks += 1
         if on_chunk is not None:
             on_chunk(chunk)
         if progress is not None:
             progress(engine.nav.t_ns / NS, scenario.duration_s)
+        if len(parts) >= 64:    # fold as we go: the peak stays one copy of the columns
+            parts = [NavErrors.concatenate(parts)]
     errors = NavErrors.concatenate(parts)
     return BatchResult(scenario=scenario, t_ns=errors.t_ns, errors=errors,
                        imu_samples=engine.n_samples, gimbal_samples=engine.n_samples,
