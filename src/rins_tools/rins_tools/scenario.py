@@ -16,7 +16,8 @@ from typing import Any, Iterable, Mapping
 import yaml
 
 from rins_common import site as _site
-from rins_common.config import Key, Section, find_key, parse, parse_duration, set_dotted
+from rins_common.config import (MISALIGNMENT_KEYS, Key, Section, find_key, parse, parse_duration,
+                                 set_dotted)
 from rins_common.errors import UserError
 from rins_imu_sim import config as _imu
 from rins_ins import config as _ins
@@ -101,7 +102,13 @@ def parse_set(item: str) -> tuple[str, Any]:
                         "(e.g. imu.gyro.bias_deg_h=[0.01,0,0])")
     key, text = item.split("=", 1)
     key = key.strip()
-    node = find_key(SCHEMA, key)
+    parent, _, last = key.rpartition(".")
+    if last in MISALIGNMENT_KEYS and parent:
+        node = find_key(SCHEMA, parent)      # one term of a misalignment mapping
+        if not (isinstance(node, Key) and node.kind == "misalign"):
+            node = find_key(SCHEMA, key)
+    else:
+        node = find_key(SCHEMA, key)
     if isinstance(node, Section):
         raise UserError(f"--set: '{key}' is a section, not a key; its keys: "
                         + ", ".join(it.name for it in node.items))
@@ -144,3 +151,32 @@ def _plain(obj: Any) -> Any:
     if isinstance(obj, (list, tuple)):
         return [_plain(v) for v in obj]
     return obj
+
+
+def keys_markdown() -> str:
+    """The table of every scenario key (docs/scenario-keys.md is this text; a test
+    keeps the file in step with the code)."""
+    from rins_common.config import iter_keys
+
+    lines = ["# Scenario keys", "",
+             "Generated from the code by `tools/gen_keys_doc.py` (a test fails when this file",
+             "is out of date). Every key is a dotted path for `--set KEY=VALUE` and a key of the",
+             "scenario YAML; the unit is in the name. Unknown keys are errors (exit 2).", ""]
+    sections: dict[str, list[str]] = {}
+    for path, key in iter_keys(SCHEMA):
+        top = path.split(".")[0] if "." in path else "(top level)"
+        default = key.default
+        if isinstance(default, dict):
+            default = "{" + ", ".join(f"{k}: {v:g}" for k, v in default.items() if v) + "}"
+        elif isinstance(default, (list, tuple)):
+            default = "[" + ", ".join(f"{v:g}" for v in default) + "]"
+        elif isinstance(default, float):
+            default = f"{default:g}"
+        sections.setdefault(top, []).append(
+            f"| `{path}` | {default if default not in ('', None) else '—'} | "
+            f"{key.allowed()} | {key.doc} |")
+    for top, rows in sections.items():
+        doc = SCHEMA.child(top).doc if top != "(top level)" else ""  # type: ignore[union-attr]
+        lines += [f"## {top}", ""] + ([doc, ""] if doc else [])
+        lines += ["| key | default | allowed | meaning |", "|---|---|---|---|", *rows, ""]
+    return "\n".join(lines)
