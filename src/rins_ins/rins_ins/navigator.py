@@ -128,6 +128,8 @@ class NavSolution:
         Un-rotated angular rate, interval mean of the sample at the stamp [rad/s], base_link.
     f_v : (M, 3)
         Un-rotated specific force, interval mean of the sample at the stamp [m/s^2].
+    sample : (M,) int64
+        Index, in the chunk, of the sample whose interval holds the stamp.
     """
 
     t_ns: NDArray
@@ -140,6 +142,7 @@ class NavSolution:
     rot_vehicle_imu: NDArray
     omega_iv_v: NDArray
     f_v: NDArray
+    sample: NDArray
 
     def __len__(self) -> int:
         return len(self.t_ns)
@@ -253,14 +256,15 @@ class Navigator:
         return NavSolution(t_ns=o.t_ns, lat_rad=o.lat_rad, lon_rad=o.lon_rad,
                            height_m=o.height_m, vel_n=o.vel_n, rot_n_vehicle=rot_n_vehicle,
                            rot_n_imu=rot_n_imu, rot_vehicle_imu=q_out,
-                           omega_iv_v=w_v / dt_s[:, None], f_v=f_v / dt_s[:, None])
+                           omega_iv_v=w_v / dt_s[:, None], f_v=f_v / dt_s[:, None],
+                           sample=k)
 
 
 def _empty_solution() -> NavSolution:
     z1, z3, z4 = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4))
     return NavSolution(t_ns=np.zeros(0, dtype=np.int64), lat_rad=z1, lon_rad=z1, height_m=z1,
                        vel_n=z3, rot_n_vehicle=z4, rot_n_imu=z4, rot_vehicle_imu=z4,
-                       omega_iv_v=z3, f_v=z3)
+                       omega_iv_v=z3, f_v=z3, sample=np.zeros(0, dtype=np.int64))
 
 
 __all__ = ["Navigator", "NavSolution", "GimbalSource", "vehicle_attitude",

@@ -72,7 +72,7 @@ from rins_common.rotation import (IDENTITY, qmul_s, qnormalize_s, qrotate_s, qro
                                   quat_from_rotvec, quat_mul)
 from rins_common.site import Site
 from rins_common.units import ARCSEC, NS
-from rins_imu_sim.timing import sample_times_ns
+from rins_common.timing import sample_times_ns
 
 from .config import InsConfig
 

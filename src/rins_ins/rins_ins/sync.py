@@ -220,7 +220,7 @@ class StreamSync:
         self._release()
 
     def advance(self, now_ns: int) -> None:
-        """Simulated time from ``/clock``: releases samples whose wait has expired."""
+        """Simulated time from ``/clock`` (clock jumps back are flagged and counted)."""
         now = int(now_ns)
         if self._now_ns is not None and self._now_ns - now > self._jump_ns:
             self._flag(STATUS_CLOCK_JUMP)
@@ -253,6 +253,16 @@ class StreamSync:
         return len(self._pending)
 
     @property
+    def now_ns(self) -> int | None:
+        """Newest ``/clock`` time seen (None before the first)."""
+        return self._now_ns
+
+    @property
+    def period_ns(self) -> int | None:
+        """Nominal IMU period: the shortest stamp step seen so far (None before two)."""
+        return self._period_ns
+
+    @property
     def newest_released_ns(self) -> int:
         """Stamp of the newest released (consumed) IMU sample."""
         return self._last_t
@@ -265,7 +275,11 @@ class StreamSync:
         self._newest_gimbal = t if self._newest_gimbal is None else max(self._newest_gimbal, t)
 
     def _horizon(self) -> int | None:
-        times = [x for x in (self._newest_imu, self._newest_gimbal, self._now_ns) if x is not None]
+        """Newest stamp received on either stream: the time the wait is measured in.
+
+        ``/clock`` is not used: it leads the samples it releases by a whole clock step.
+        """
+        times = [x for x in (self._newest_imu, self._newest_gimbal) if x is not None]
         return max(times) if times else None
 
     def _release(self) -> None:
@@ -386,4 +400,85 @@ class StreamSync:
         self._release()
 
 
-__all__ = ["StreamSync", "Segment"]
+class TruthBuffer:
+    """Truth (``/rins/truth/fix`` + ``/rins/truth/odom``) for the INS output stamps.
+
+    Truth for a stamp is the fix and odometry of that exact stamp; when one of them
+    has no sample there but samples on both sides (a different truth rate), it is
+    interpolated linearly (position, velocity) and by slerp (attitude): the moored
+    vehicle's truth is constant, so this is exact for it. :meth:`lookup` says *wait*
+    (None) while the truth may still come, and *missing* (``False``) once the newest
+    time seen is more than ``ins.sync_timeout_s`` past the stamp.
+
+    Parameters
+    ----------
+    config : InsConfig
+        ``sync_timeout_s`` and ``sync_buffer_samples`` (bound per stream).
+    """
+
+    def __init__(self, config: InsConfig):
+        self._timeout_ns = int(round(config.sync_timeout_s * NS))
+        self._max = int(config.sync_buffer_samples)
+        self._fix: dict[int, tuple[float, float, float]] = {}
+        self._odom: dict[int, tuple[NDArray, NDArray]] = {}
+        self._newest: int | None = None
+
+    def add_fix(self, t_ns: int, lat_rad: float, lon_rad: float, height_m: float) -> None:
+        """Truth position at ``t_ns`` [rad, rad, m]."""
+        self._put(self._fix, int(t_ns), (float(lat_rad), float(lon_rad), float(height_m)))
+
+    def add_odom(self, t_ns: int, rot_n_vehicle: ArrayLike, vel_n: ArrayLike) -> None:
+        """Truth attitude (base_link -> ENU) and ENU velocity [m/s] at ``t_ns``."""
+        self._put(self._odom, int(t_ns), (quat_normalize(np.asarray(rot_n_vehicle, float)),
+                                           np.asarray(vel_n, dtype=float).copy()))
+
+    def advance(self, now_ns: int) -> None:
+        """Simulated time (``/clock``, newest IMU stamp): bounds the wait."""
+        self._newest = int(now_ns) if self._newest is None else max(self._newest, int(now_ns))
+
+    def _put(self, d: dict, t: int, v) -> None:
+        if not all(np.all(np.isfinite(x)) for x in v):
+            return
+        d[t] = v
+        self.advance(t)
+        while len(d) > self._max:
+            d.pop(min(d))
+
+    @staticmethod
+    def _at(d: dict, t: int):
+        if t in d:
+            return d[t], None, 0.0
+        lo = [k for k in d if k < t]
+        hi = [k for k in d if k > t]
+        if not lo or not hi:
+            return None, None, 0.0
+        a, b = max(lo), min(hi)
+        return d[a], d[b], (t - a) / (b - a)
+
+    def lookup(self, t_ns: int):
+        """``TruthSample`` for ``t_ns``; None to wait; False when it is missing."""
+        from .outputs import TruthSample
+        t = int(t_ns)
+        fa, fb, ff = self._at(self._fix, t)
+        oa, ob, fo = self._at(self._odom, t)
+        if fa is None or oa is None:
+            if self._newest is not None and self._newest - t > self._timeout_ns:
+                return False
+            return None
+        pos = fa if fb is None else tuple(x + ff * (y - x) for x, y in zip(fa, fb))
+        if ob is None:
+            q, v = oa
+        else:
+            q = slerp(oa[0], ob[0], np.array(fo))
+            v = oa[1] + fo * (ob[1] - oa[1])
+        return TruthSample(pos[0], pos[1], pos[2], vel_n=v, rot_n_vehicle=q)
+
+    def prune(self, before_ns: int) -> None:
+        """Forget truth older than the last sample before ``before_ns`` (kept for brackets)."""
+        for d in (self._fix, self._odom):
+            old = sorted(k for k in d if k < before_ns)
+            for k in old[:-1]:
+                del d[k]
+
+
+__all__ = ["StreamSync", "Segment", "TruthBuffer"]

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from rins_common import earth
 from rins_common.rotation import IDENTITY, quat_conj, quat_mul, quat_to_rotvec
 from rins_common.site import Site
-from rins_imu_sim.timing import sample_times_ns
+from rins_common.timing import sample_times_ns
 from rins_imu_sim.truth import Truth, earth_rate_vehicle, specific_force_vehicle
 from rins_ins.config import InsConfig
 from rins_ins.navigator import Navigator, slerp, unrotate_increments, vehicle_attitude

@@ -15,7 +15,7 @@ from rins_common import earth
 from rins_common.rotation import quat_conj, quat_from_rotvec, quat_mul, quat_to_rotvec
 from rins_common.site import Site
 from rins_common.units import ARCSEC, DEG_H, HOUR
-from rins_imu_sim.timing import sample_times_ns
+from rins_common.timing import sample_times_ns
 from rins_imu_sim.truth import Truth
 from rins_ins.config import InsConfig
 from rins_ins.strapdown import NavState, Strapdown, initial_state, output_times_ns
@@ -122,7 +122,7 @@ def test_chunking_does_not_change_the_result():
 _REF_SCRIPT = r"""
 import json, sys, numpy as np
 from rins_common.site import Site
-from rins_imu_sim.timing import sample_times_ns
+from rins_common.timing import sample_times_ns
 from rins_imu_sim.truth import Truth
 from rins_ins.config import InsConfig
 from rins_ins.strapdown import Strapdown, initial_state

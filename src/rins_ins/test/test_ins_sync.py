@@ -7,13 +7,13 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from rins_common.rotation import quat_conj, quat_mul, quat_to_rotvec
 from rins_common.site import Site
-from rins_imu_sim.timing import sample_times_ns
+from rins_common.timing import sample_times_ns
 from rins_imu_sim.truth import Truth
 from rins_ins.config import InsConfig
 from rins_ins.navigator import Navigator
 from rins_ins.outputs import (STATUS_BACKWARDS, STATUS_CLOCK_JUMP, STATUS_DUPLICATE,
                               STATUS_GIMBAL_MISSING, STATUS_IMU_GAP, STATUS_NONFINITE)
-from rins_ins.sync import StreamSync
+from rins_ins.sync import StreamSync, TruthBuffer
 from rins_turntable.schedule import yuan16
 
 RATE = 100.0
@@ -112,7 +112,9 @@ def test_dead_gimbal_stream_releases_after_the_timeout_with_prediction():
     assert np.all(st[100:] & STATUS_GIMBAL_MISSING) and not np.any(st[:100])
     # predicted from the last gimbal state with its rate: exact in a constant-rate turn
     assert np.max(angle(qq, q[:len(tt)])) < 1e-12
-    sync.advance(int(t[-1]) + 10**9)             # /clock moves on: the rest is released
+    sync.advance(int(t[-1]) + 10**9)             # /clock leads the samples: no release
+    assert sync.pending == 21
+    sync.flush()                                 # end of stream: the rest is released
     assert sync.pending == 0
     assert sync.counters.gimbal_missing == 100
 
@@ -255,3 +257,23 @@ def test_segments_navigate_like_the_batch_path():
     assert_allclose(lat, r.lat_rad, rtol=1e-15)
     q_a = np.concatenate([s.rot_n_vehicle for s in sol])
     assert np.max(angle(q_a, r.rot_n_vehicle)) < 1e-12
+
+
+def test_truth_exact_interpolated_waiting_and_missing():
+    tb = TruthBuffer(InsConfig(sync_timeout_s=0.2))
+    q = np.array([0.0, 0.0, 0.0, 1.0])
+    tb.add_fix(10**9, 0.6, 2.2, 5.0)
+    tb.add_odom(10**9, q, [0.0, 0.0, 0.0])
+    r = tb.lookup(10**9)
+    assert (r.lat_rad, r.lon_rad, r.height_m) == (0.6, 2.2, 5.0)
+    assert tb.lookup(1_500_000_000) is None            # may still come
+    tb.add_fix(2 * 10**9, 0.8, 2.2, 5.0)
+    tb.add_odom(2 * 10**9, q, [1.0, 0.0, 0.0])
+    r = tb.lookup(1_500_000_000)                       # another truth rate: bracketed
+    assert_allclose([r.lat_rad, r.vel_n[0]], [0.7, 0.5])
+    assert tb.lookup(2_100_000_000) is None
+    tb.advance(2_310_000_000)                          # newer stamps seen: it is missing
+    assert tb.lookup(2_100_000_000) is False
+    tb.add_fix(3 * 10**9, np.nan, 2.2, 5.0)            # non-finite truth is ignored
+    tb.prune(2_100_000_000)
+    assert tb.lookup(10**9) is None or tb.lookup(10**9) is False

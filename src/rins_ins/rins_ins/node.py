@@ -1,0 +1,399 @@
+"""The INS node: pairs the IMU and gimbal streams, navigates, publishes (a thin layer).
+
+Parameters (read-only, declared with descriptors and ranges):
+
+* the ``ins.*`` keys without their prefix: ``output_rate_hz``, ``nav_frame``,
+  ``vertical``, ``initial_attitude_error_arcsec``, ``initial_velocity_error_m_s``,
+  ``initial_position_error_m``, ``sync_timeout_s``, ``sync_buffer_samples``,
+  ``gap_threshold_periods``, ``clock_jump_s`` (:data:`rins_ins.config.SECTION`);
+* ``site.*`` (:data:`rins_common.site.SECTION`): initial truth and height reference.
+
+A bad value: one error line, exit status 2.
+
+Topics (QoS from :mod:`rins_common.topics`; sample and output topics RELIABLE,
+KEEP_LAST ``SAMPLE_QUEUE_DEPTH``, VOLATILE):
+
+* subscribes ``/rins/imu/data_raw`` (sensor_msgs/Imu: interval means, multiplied by the
+  stamp step to get the increments back), ``/rins/gimbal/state`` (rins_msgs/GimbalState:
+  ``orientation`` = rot_vehicle_imu, ``omega_vb_imu``), ``/rins/truth/fix``,
+  ``/rins/truth/odom`` and ``/clock`` (RELIABLE, KEEP_LAST 100);
+* publishes at ``output_rate_hz`` (stamps ``t_j = round(j * 1e9 / rate)``):
+  ``/rins/ins/fix`` (NavSatFix), ``/rins/ins/odom`` (Odometry), ``/rins/ins/imu`` (Imu,
+  base_link, with orientation), ``/rins/ins/error`` (rins_msgs/NavError, once the truth
+  for the stamp is known or known to be missing), and ``/diagnostics``
+  (diagnostic_msgs/DiagnosticArray, the counters, at most once per simulated second);
+* ``/rins/flow/ack`` (rins_msgs/FlowAck, RELIABLE, depth 1000): the consumer side of the
+  flow control: ``stamp_ns = -1, count = 0`` every 0.2 s of wall time until the first
+  IMU sample is consumed, then ``stamp_ns`` = the newest consumed IMU stamp and
+  ``count`` = samples consumed, at least every ``ACK_EVERY_SAMPLES`` samples and on
+  each ``/clock`` message.
+
+Samples are navigated in batches (every ``ACK_EVERY_SAMPLES`` released samples and on
+each clock step) through the compiled core (:class:`rins_ins.navigator.Navigator`);
+pairing and fault handling are :class:`rins_ins.sync.StreamSync`'s, the message
+contents :mod:`rins_ins.outputs`' (shared with the batch engine).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from typing import Any, Callable, Mapping
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.logging import get_logger
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rins_msgs.msg import FlowAck, GimbalState, NavError
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, NavSatFix
+
+from rins_common import site as _site
+from rins_common import topics
+from rins_common.config import Key, Section, find_key
+from rins_common.errors import UserError
+from rins_common.ros_params import declare_section
+from rins_common.rotation import quat_rotate
+from rins_common.units import DEG, NS
+
+from . import outputs
+from .config import SECTION, InsConfig
+from .navigator import Navigator, NavSolution
+from .sync import StreamSync, TruthBuffer
+
+NODE_NAME = "ins"
+#: Ready-ack period on the steady clock [s].
+READY_ACK_PERIOD_S = 0.2
+#: Wall-clock period of the check for released samples not yet navigated [s].
+FLUSH_PERIOD_S = 0.02
+#: Wall-clock silence of every input after which waiting samples are released [s].
+WALL_TIMEOUT_S = 1.0
+#: Diagnostics period in simulated time [ns].
+DIAGNOSTICS_PERIOD_NS = NS
+
+SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        depth=topics.SAMPLE_QUEUE_DEPTH, durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       depth=100)
+ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                     depth=1000)
+
+#: A covariance source: ``f(t_ns) -> (cov_enu_m2 (3, 3), COVARIANCE_TYPE_*)`` or None.
+CovarianceSource = Callable[[int], "tuple[np.ndarray, int] | None"]
+
+
+def _stamp_ns(header) -> int:
+    return header.stamp.sec * NS + header.stamp.nanosec
+
+
+def fill(msg: Any, fields: Mapping[str, Any]) -> Any:
+    """Set the fields of a ROS message from a nested dict of :mod:`rins_ins.outputs`."""
+    for key, value in fields.items():
+        if isinstance(value, Mapping):
+            fill(getattr(msg, key), value)
+        else:
+            setattr(msg, key, value)
+    return msg
+
+
+class InsNode(Node):
+    """The strapdown INS of the rotational IMU (see the module docstring).
+
+    Parameters
+    ----------
+    covariance_source : callable, optional
+        ENU position covariance of the solution at a stamp (the analytic model);
+        without one the fix covariance is ``COVARIANCE_TYPE_UNKNOWN``.
+    **kwargs
+        For :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    UserError, rclpy.exceptions.ParameterException
+        On a bad parameter (after destroying itself); :func:`main` turns either into
+        one log line and exit status 2.
+    """
+
+    def __init__(self, covariance_source: CovarianceSource | None = None, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        try:
+            self._configure(covariance_source)
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    def _configure(self, covariance_source: CovarianceSource | None) -> None:
+        values = declare_section(self, SECTION)
+        site_values = declare_section(self, _site.SECTION, prefix="site")
+        self.config = InsConfig.from_dict(values, prefix="")
+        self.site = _site.Site.from_dict(site_values, prefix="site")
+        self.set_parameters([Parameter("use_sim_time", value=True)])
+        self.covariance_source = covariance_source
+        self.sync = StreamSync(self.config)
+        self.truth = TruthBuffer(self.config)
+        self.nav = Navigator(self.site, self.config)
+        self._consumed = 0            # IMU samples consumed (navigated or restart marks)
+        self._acked = -1
+        self._acked_ns = 0
+        self._ack_lag_ns = int(topics.FLOW_WINDOW_S * NS) // 4
+        self._status = 0              # flags of the samples since the last output
+        self._waiting: deque[tuple] = deque()   # outputs waiting for their truth
+        self._next_diag_ns = 0
+        self._last_input = time.monotonic()
+        self._last_out_ns = 0
+        self._fix_pub = self.create_publisher(NavSatFix, topics.INS_FIX, SAMPLE_QOS)
+        self._odom_pub = self.create_publisher(Odometry, topics.INS_ODOM, SAMPLE_QOS)
+        self._imu_pub = self.create_publisher(Imu, topics.INS_IMU, SAMPLE_QOS)
+        self._err_pub = self.create_publisher(NavError, topics.INS_ERROR, SAMPLE_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, SAMPLE_QOS)
+        self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
+        self.create_subscription(Imu, topics.IMU_RAW, self._on_imu, SAMPLE_QOS)
+        self.create_subscription(GimbalState, topics.GIMBAL_STATE, self._on_gimbal, SAMPLE_QOS)
+        self.create_subscription(NavSatFix, topics.TRUTH_FIX, self._on_truth_fix, SAMPLE_QOS)
+        self.create_subscription(Odometry, topics.TRUTH_ODOM, self._on_truth_odom, SAMPLE_QOS)
+        self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, CLOCK_QOS)
+        self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._ready_timer = self.create_timer(READY_ACK_PERIOD_S, self._ready_ack, clock=steady)
+        # the tail of a clock step (fewer than ACK_EVERY_SAMPLES samples, arriving after
+        # the clock message) is navigated and acknowledged when the input goes quiet
+        self._flush_timer = self.create_timer(FLUSH_PERIOD_S, self._flush, clock=steady)
+        self.get_logger().info(
+            f"nav_frame {self.config.nav_frame}, vertical {self.config.vertical}, outputs at "
+            f"{self.config.output_rate_hz:g} Hz; site {self.site.latitude_deg:g} deg, "
+            f"{self.site.longitude_deg:g} deg, {self.site.height_m:g} m")
+
+    @property
+    def consumed(self) -> int:
+        """IMU samples consumed so far."""
+        return self._consumed
+
+    @property
+    def counters(self) -> outputs.Counters:
+        return self.sync.counters
+
+    # -- inputs ---------------------------------------------------------------------------
+    def _on_imu(self, msg: Imu) -> None:
+        self._last_input = time.monotonic()
+        w, a = msg.angular_velocity, msg.linear_acceleration
+        self.sync.add_imu(_stamp_ns(msg.header), (w.x, w.y, w.z), (a.x, a.y, a.z))
+        self._maybe_process()
+
+    def _on_gimbal(self, msg: GimbalState) -> None:
+        self._last_input = time.monotonic()
+        o, w = msg.orientation, msg.omega_vb_imu
+        self.sync.add_gimbal(_stamp_ns(msg.header), (o.x, o.y, o.z, o.w), (w.x, w.y, w.z))
+        self._maybe_process()
+
+    def _on_truth_fix(self, msg: NavSatFix) -> None:
+        self._last_input = time.monotonic()
+        self.truth.add_fix(_stamp_ns(msg.header), msg.latitude * DEG, msg.longitude * DEG,
+                           msg.altitude)
+        self._resolve_truth()
+
+    def _on_truth_odom(self, msg: Odometry) -> None:
+        self._last_input = time.monotonic()
+        o, v = msg.pose.pose.orientation, msg.twist.twist.linear
+        q = np.array([o.x, o.y, o.z, o.w])
+        # REP-105: the twist is in the child frame (base_link); truth errors are in ENU
+        vel_n = quat_rotate(q, np.array([v.x, v.y, v.z])) if np.any(q) else np.full(3, np.nan)
+        self.truth.add_odom(_stamp_ns(msg.header), q, vel_n)
+        self._resolve_truth()
+
+    def _on_clock(self, msg: ClockMsg) -> None:
+        now = msg.clock.sec * NS + msg.clock.nanosec
+        self.sync.advance(now)
+        self._process()
+        self._ack()
+
+    # -- flow control ---------------------------------------------------------------------
+    def _ready_ack(self) -> None:
+        if self._consumed:
+            self._ready_timer.cancel()
+            return
+        self._send_ack(-1, 0)
+
+    def _send_ack(self, stamp_ns: int, count: int) -> None:
+        ack = FlowAck()
+        ack.header.stamp = self._wall.now().to_msg()
+        ack.node = self.get_name()
+        ack.stamp_ns = int(stamp_ns)
+        ack.count = int(count)
+        self._ack_pub.publish(ack)
+
+    def _ack(self) -> None:
+        self._send_ack(self.sync.newest_released_ns, self._consumed)
+        self._acked = self._consumed
+        self._acked_ns = self.sync.newest_released_ns
+
+    def _flush(self) -> None:
+        idle = time.monotonic() - self._last_input > WALL_TIMEOUT_S
+        if idle and (self.sync.pending or self._waiting):
+            # nothing has arrived for a while: the partners will not come (end of a run
+            # with a dead producer); release what waits rather than hold the graph
+            self.sync.flush()
+            self._process()
+            self._resolve_truth(final=True)
+            self._ack()
+        elif self.sync.counters.imu_samples > self._consumed:
+            self._process()
+            self._ack()
+
+    def _maybe_process(self) -> None:
+        # at least every ACK_EVERY_SAMPLES samples, never more than a quarter of the
+        # flow window behind (at low IMU rates ten samples are longer than the window),
+        # and at once when the clock step's last sample is in (the next one would lie
+        # beyond the clock: the orchestrator is waiting for exactly this ack)
+        waiting = self.sync.counters.imu_samples - self._consumed
+        if not waiting:
+            return
+        newest = self.sync.newest_released_ns
+        due = waiting >= topics.ACK_EVERY_SAMPLES
+        late = newest - self._acked_ns >= self._ack_lag_ns
+        now, period = self.sync.now_ns, self.sync.period_ns
+        caught_up = now is not None and period is not None and newest + period > now
+        if due or late or caught_up:
+            self._process()
+            self._ack()
+
+    # -- navigation -----------------------------------------------------------------------
+    def _process(self) -> None:
+        for seg in self.sync.take():
+            if seg.reset:
+                self.nav.reset(int(seg.t_ns[0]), seg.rot_vehicle_imu0)
+                self._consumed += 1
+                self._resolve_truth(final=True)   # the old epoch's outputs: now or never
+            if len(seg) == 0:
+                continue
+            sol = self.nav.update(seg.t_ns, seg.dtheta_b, seg.dv_b, seg.rot_vehicle_imu)
+            self._publish(sol, seg.status)
+            self._status |= int(np.bitwise_or.reduce(seg.status[_after(sol, len(seg)):],
+                                                     initial=0))
+            self._consumed += len(seg)
+        self.truth.advance(self.sync.newest_released_ns)
+        self._resolve_truth()
+
+    def _publish(self, sol: NavSolution, status: np.ndarray) -> None:
+        if len(sol) == 0:
+            return
+        events = self.sync.take_events()
+        pos_enu = outputs.local_enu_m(sol.lat_rad, sol.lon_rad, sol.height_m, self.site.lat_rad,
+                                      self.site.lon_rad, self.site.height_m)
+        w_nv = outputs.omega_nv_v(sol.lat_rad, sol.height_m, sol.vel_n, sol.rot_n_vehicle,
+                                  sol.omega_iv_v)
+        start = 0
+        for m in range(len(sol)):
+            t = int(sol.t_ns[m])
+            k = int(sol.sample[m])
+            st = self._status | events | int(np.bitwise_or.reduce(status[start:k + 1],
+                                                                  initial=0))
+            self._status = 0
+            events = 0
+            start = k + 1
+            cov = self.covariance_source(t) if self.covariance_source is not None else None
+            fix = outputs.fix_fields(t, sol.lat_rad[m], sol.lon_rad[m], sol.height_m[m],
+                                     *(cov if cov is not None else ()))
+            self._fix_pub.publish(fill(NavSatFix(), fix))
+            self._odom_pub.publish(fill(Odometry(), outputs.odom_fields(
+                t, pos_enu[m], sol.vel_n[m], sol.rot_n_vehicle[m], w_nv[m])))
+            self._imu_pub.publish(fill(Imu(), outputs.imu_fields(
+                t, sol.rot_n_vehicle[m], sol.omega_iv_v[m], sol.f_v[m])))
+            self._waiting.append((t, sol.lat_rad[m], sol.lon_rad[m], sol.height_m[m],
+                                  sol.vel_n[m].copy(), sol.rot_n_vehicle[m].copy(), st,
+                                  self._consumed + k + 1))
+            self._last_out_ns = t
+        # flags of events not tied to a sample wait for the next output
+        self._status |= events
+
+    def _resolve_truth(self, final: bool = False) -> None:
+        """Publish the NavError of the outputs whose truth is known (or known missing)."""
+        while self._waiting:
+            t, lat, lon, h, vel, q, st, n_imu = self._waiting[0]
+            truth = self.truth.lookup(t)
+            if truth is None and not final:
+                break
+            if truth is None:
+                truth = False
+            self._waiting.popleft()
+            if truth is False:
+                errors: Mapping[str, Any] = outputs.NAN_ERRORS
+                st |= outputs.STATUS_NO_TRUTH
+                self.sync.counters.no_truth += 1
+            else:
+                e = outputs.nav_errors(np.array([lat]), np.array([lon]), np.array([h]),
+                                       vel[None, :], q[None, :], truth)
+                errors = {k: v[0] for k, v in e.items()}
+            counters = outputs.Counters(**self.sync.counters.as_dict())
+            counters.imu_samples = n_imu
+            msg = fill(NavError(), outputs.nav_error_fields(t, errors, st, counters))
+            self._err_pub.publish(msg)
+            if t >= self._next_diag_ns:
+                self._publish_diagnostics(t, st)
+                self._next_diag_ns = (t // DIAGNOSTICS_PERIOD_NS + 1) * DIAGNOSTICS_PERIOD_NS
+        self.truth.prune(self._waiting[0][0] if self._waiting else self._last_out_ns)
+
+    def _publish_diagnostics(self, t: int, status: int) -> None:
+        d = outputs.diagnostic_fields(t, f"{self.get_name()}: navigation", self.sync.counters,
+                                      status, {"pending_imu": self.sync.pending,
+                                               "nav_frame": self.config.nav_frame})
+        arr = DiagnosticArray()
+        fill(arr.header, d["header"])
+        for s in d["status"]:
+            ds = DiagnosticStatus(level=bytes([s["level"]]), name=s["name"],
+                                  message=s["message"], hardware_id=s["hardware_id"])
+            ds.values = [KeyValue(key=v["key"], value=v["value"]) for v in s["values"]]
+            arr.status.append(ds)
+        self._diag_pub.publish(arr)
+
+
+def _after(sol: NavSolution, n: int) -> int:
+    """Index of the first sample after the last output of a chunk."""
+    return int(sol.sample[-1]) + 1 if len(sol) else 0
+
+
+def _param_error_line(exc: ParameterException) -> str:
+    """One line naming the parameter, the value and what is allowed (rclpy's range check)."""
+    text = " ".join(str(exc).split())
+    name = text.rsplit(": ", 1)[-1]
+    try:
+        key = find_key(Section("", SECTION.items + (_site.SECTION,)), name)
+    except UserError:
+        return f"bad parameter: {text}"
+    if isinstance(key, Key):
+        value = text.split("(", 1)[-1].split(")", 1)[0]
+        return f"{name}: {value} is out of range; expected {key.allowed()}"
+    return f"bad parameter: {text}"
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback)."""
+    rclpy.init(args=args)
+    status = 0
+    node = None
+    try:
+        node = InsNode()
+        rclpy.spin(node)
+    except UserError as exc:
+        get_logger(NODE_NAME).error(str(exc))
+        status = 2
+    except ParameterException as exc:
+        get_logger(NODE_NAME).error(_param_error_line(exc))
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
