@@ -240,15 +240,18 @@ class ModalPropagator:
         """
         u = np.asarray(u, dtype=float)
         K = u.shape[0]
-        b = np.einsum("nm,km...->kn...", self._b, u)     # (K, n, ...) complex
-        z0 = np.einsum("nj,j...->n...", self.Vinv, np.asarray(x0, dtype=float))
-        z = np.empty(b.shape, dtype=complex)
-        for i, lam in enumerate(self.lam):
-            zi = (lam * z0[i])[None, ...]
-            z[:, i], _ = scipy.signal.lfilter([1.0], [1.0, -lam], b[:, i], axis=0, zi=zi)
         if K == 0:
             return np.zeros((0,) + np.shape(x0))
-        return np.einsum("nj,kj...->kn...", self.V, z).real
+        cols = u.shape[2:]
+        u2 = u.reshape(K, u.shape[1], -1)                  # (K, m, C)
+        b = np.matmul(self._b, u2)                         # (K, n, C) complex
+        z0 = self.Vinv @ np.asarray(x0, dtype=float).reshape(len(self.lam), -1)
+        z = np.empty(b.shape, dtype=complex)
+        for i, lam in enumerate(self.lam):
+            zi = (lam * z0[i])[None, :]
+            z[:, i], _ = scipy.signal.lfilter([1.0], [1.0, -lam], b[:, i], axis=0, zi=zi)
+        x = np.matmul(self.V, z).real                      # (K, n, C)
+        return x.reshape((K, len(self.lam)) + cols)
 
 
 # --------------------------------------------------------------------------- the model
@@ -385,6 +388,37 @@ def _time_invariant(imu: "ImuConfig") -> bool:
     return not (varies and any(any(c) for c in coeffs))
 
 
+class TruthSamples:
+    """Exact truth increments and mid-sample attitudes of a block of IMU samples,
+    the last block kept so that several error models (the covariance tracker's unit
+    constants) measuring the same samples share one truth computation."""
+
+    def __init__(self, schedule, site: Site, rate_hz: float):
+        from rins_imu_sim.truth import Truth
+
+        self.schedule = schedule
+        self.site = site
+        self.rate_hz = float(rate_hz)
+        self._truth = Truth(schedule, site)
+        self._last: tuple | None = None
+
+    def get(self, k0: int, k1: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """``(t_ns (N+1,), dtheta_b (N, 3), dv_b (N, 3), rot_n_imu at the middles (N, 4))``
+        of samples ``k0+1 .. k1``."""
+        if self._last is not None and self._last[0] == (k0, k1):
+            return self._last[1]
+        from rins_common.rotation import quat_mul
+        from rins_common.timing import sample_times_ns
+
+        t = sample_times_ns(self.rate_hz, k0, k1 + 1)
+        dth, dv = self._truth.increments(t)
+        tm = t[:-1] + (t[1:] - t[:-1]) // 2
+        q_vi = self.schedule.rot_vehicle_imu(tm)
+        q = quat_mul(np.broadcast_to(self.site.rot_n_vehicle, q_vi.shape), q_vi)
+        self._last = ((k0, k1), (t, dth, dv, q))
+        return t, dth, dv, q
+
+
 class NavErrorInputs:
     """Per-grid-step ENU error increments of an IMU error model (the model's input).
 
@@ -409,15 +443,14 @@ class NavErrorInputs:
     #: Grid steps generated per block on the sequential path (bounds memory).
     BLOCK_STEPS = 1800
 
-    def __init__(self, schedule, site: Site, imu, samples_per_step: int):
-        from rins_imu_sim.truth import Truth
-
+    def __init__(self, schedule, site: Site, imu, samples_per_step: int,
+                 truth: "TruthSamples | None" = None):
         self.schedule = schedule
         self.site = site
         self.imu = imu
         self.rate_hz = float(imu.rate_hz)
         self.m = int(samples_per_step)
-        self._truth = Truth(schedule, site)
+        self._truth = truth if truth is not None else TruthSamples(schedule, site, self.rate_hz)
         self._period_steps = self._find_period() if _time_invariant(imu) else None
         self._cache: NDArray | None = None
         self._model = None
@@ -447,15 +480,8 @@ class NavErrorInputs:
 
     def _samples(self, model, k0: int, k1: int) -> NDArray:
         """ENU error increments (N, 6) of samples k0+1..k1 (rad, m/s)."""
-        from rins_common.rotation import quat_mul
-        from rins_common.timing import sample_times_ns
-
-        t = sample_times_ns(self.rate_hz, k0, k1 + 1)
-        dth, dv = self._truth.increments(t)
+        t, dth, dv, q = self._truth.get(k0, k1)
         dth_m, dv_m, _ = model.measure(t, dth, dv)
-        tm = t[:-1] + (t[1:] - t[:-1]) // 2
-        q_vi = self.schedule.rot_vehicle_imu(tm)
-        q = quat_mul(np.broadcast_to(self.site.rot_n_vehicle, q_vi.shape), q_vi)
         out = np.empty((len(dth), 6))
         out[:, :3] = rotate_to_nav(q, dth_m - dth)
         out[:, 3:] = rotate_to_nav(q, dv_m - dv)
@@ -586,7 +612,7 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     import time
 
     t_start = time.perf_counter()
-    from rins_common.timing import sample_times_ns
+    from rins_common.timing import stamps_of
 
     site, ins, imu = scenario.site, scenario.ins, scenario.imu
     dur = float(scenario.duration_s if duration_s is None else duration_s)
@@ -597,17 +623,15 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     inputs = NavErrorInputs(scenario.turntable.schedule(), site, deterministic_config(imu), m)
     model = LinearErrorModel(site, m / rate, ins.vertical, initial_state(site, ins))
     states = [model.x[None, :].copy()]
-    stamps = [np.zeros(1, dtype=np.int64)]
     for j0 in range(0, n_full, chunk_steps):
         j1 = min(n_full, j0 + chunk_steps)
         states.append(model.step(inputs.steps(j0, j1)))
-        # grid times = the stamps of every m-th sample (the one stamp helper)
-        stamps.append(sample_times_ns(rate, j0 * m + 1, j1 * m + 1)[m - 1::m])
+    knots = np.arange(0, n_full + 1, dtype=np.int64) * m
     if rem:
         states.append(model.step(inputs.partial(n_full, rem), h=rem / rate))
-        stamps.append(sample_times_ns(rate, n_samples, n_samples + 1))
+        knots = np.append(knots, n_samples)
     x = np.concatenate(states)
-    t_ns = np.concatenate(stamps)
+    t_ns = stamps_of(rate, knots)       # grid times = stamps of every m-th sample
     north, east, up = position_errors_m(site, x)
     return LinearModelResult(t_ns=t_ns, states=x, north_m=north, east_m=east, up_m=up,
                              lat_error_arcsec=x[:, I_DLAT] / ARCSEC,
@@ -705,7 +729,8 @@ class CovarianceTracker:
         cols = _unit_configs(imu)
         self.constants = [c[0] for c in cols]
         self._sigma2 = np.array([c[1] for c in cols]) ** 2
-        self._inputs = [NavErrorInputs(schedule, site, c[2], self.m) for c in cols]
+        shared = TruthSamples(schedule, site, self.rate_hz)
+        self._inputs = [NavErrorInputs(schedule, site, c[2], self.m, shared) for c in cols]
         self._S = np.zeros((na, len(cols)))
         # noise processes: augmented, time-invariant
         g, a = imu.gyro, imu.accel
@@ -759,6 +784,24 @@ class CovarianceTracker:
         """Tracker for a validated :class:`rins_tools.scenario.Scenario`."""
         return cls(scenario.turntable.schedule(), scenario.site, scenario.imu,
                    scenario.ins.vertical, step_s)
+
+    @classmethod
+    def from_sections(cls, site: dict | None, turntable: dict | None, imu: dict | None,
+                      vertical: str = VERTICAL_HOLD, step_s: float = 1.0
+                      ) -> "CovarianceTracker":
+        """Tracker from the ``site``, ``turntable`` and ``imu`` mappings of a scenario
+        (e.g. the YAML latched on ``/rins/scenario``), validated by their packages.
+
+        Use the scenario's ``imu`` section, with its sigmas: the effective values
+        published on ``/rins/imu/error_model`` have the random constants drawn (their
+        sigmas 0), which an INS does not know.
+        """
+        from rins_imu_sim.config import ImuConfig
+        from rins_turntable.config import TurntableConfig
+
+        tt = TurntableConfig.from_dict(turntable)
+        return cls(tt.schedule(), Site.from_dict(site), ImuConfig.from_dict(imu), vertical,
+                   step_s)
 
     # -- what is known ------------------------------------------------------------------
     @property
@@ -828,52 +871,65 @@ class CovarianceTracker:
         return S, P
 
     def _compose(self, S: NDArray, P: NDArray) -> NDArray:
+        """Active-state covariance(s) ``S diag(sigma^2) S' + P``; (..., na, na)."""
         na = len(self.active)
-        cov_a = (S * self._sigma2) @ S.T + P[:na, :na]
-        out = np.zeros((9, 9))
-        out[np.ix_(self.active, self.active)] = cov_a
+        St = np.swapaxes(S, -1, -2)
+        return np.matmul(S * self._sigma2, St) + P[..., :na, :na]
+
+    def _full(self, cov_a: NDArray) -> NDArray:
+        out = np.zeros(cov_a.shape[:-2] + (9, 9))
+        idx = self.active
+        out[..., idx[:, None], idx[None, :]] = cov_a
         return out
 
-    def _locate(self, t_ns: int) -> tuple[int, int]:
-        from rins_common.timing import sample_index
-        k = sample_index(self.rate_hz, int(t_ns))
-        return divmod(max(k, 0), self.m)
+    def _enu(self, cov_a: NDArray) -> NDArray:
+        Ta = self._T[:, self.active]
+        return np.matmul(np.matmul(Ta, cov_a), Ta.T)
+
+    def _locate(self, t_ns: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Grid step and remainder (samples) of the last IMU stamp ``<= t_ns``."""
+        from rins_common.timing import sample_counts
+        k = np.maximum(sample_counts(self.rate_hz, np.atleast_1d(t_ns)), 0)
+        return np.divmod(k, self.m)
+
+    def _at(self, t_ns: int) -> NDArray:
+        (j,), (r,) = self._locate(int(t_ns))
+        if j < self._j:
+            raise ValueError(f"time {t_ns} ns is before the tracker's state "
+                             f"(step {self._j}); calls must not go back in time")
+        self._advance(int(j))
+        S, P = (self._S, self._P) if r == 0 else self._partial_step(int(r))
+        return self._compose(S, P)
 
     def state_covariance(self, t_ns: int) -> NDArray:
         """Covariance (9, 9) of the error state at ``t_ns`` (non-decreasing calls).
 
         Evaluated at the last IMU sample stamp ``<= t_ns``.
         """
-        j, r = self._locate(t_ns)
-        if j < self._j:
-            raise ValueError(f"time {t_ns} ns is before the tracker's state "
-                             f"(step {self._j}); calls must not go back in time")
-        self._advance(j)
-        S, P = (self._S, self._P) if r == 0 else self._partial_step(r)
-        return self._compose(S, P)
+        return self._full(self._at(t_ns))
 
     def position_covariance_enu(self, t_ns: int) -> NDArray:
         """ENU position covariance (3, 3) [m^2] at ``t_ns`` (E, N, U; the
         ``NavSatFix.position_covariance`` order, row-major)."""
-        return self._T @ self.state_covariance(t_ns) @ self._T.T
+        return self._enu(self._at(t_ns))
 
     def position_covariances_enu(self, t_ns: ArrayLike) -> NDArray:
         """Bulk form of :meth:`position_covariance_enu` for increasing ``t_ns`` (N, 3, 3)."""
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
         out = np.empty((len(t), 3, 3))
-        loc = [self._locate(int(x)) for x in t]
+        js, rs = self._locate(t)
         i = 0
         while i < len(t):
-            j, r = loc[i]
-            if r == 0 and j > self._j:
+            if rs[i] == 0 and js[i] > self._j:
                 # every on-grid time up to the next off-grid one, in one pass
                 k = i
-                while k < len(t) and loc[k][1] == 0:
+                while k < len(t) and rs[k] == 0:
                     k += 1
-                want = np.array([loc[q][0] for q in range(i, k)])
+                want = js[i:k]
                 got = self._advance(int(want[-1]), want)
-                for q, (S, P) in zip(range(i, k), got):
-                    out[q] = self._T @ self._compose(S, P) @ self._T.T
+                S = np.array([g[0] for g in got])
+                P = np.array([g[1] for g in got])
+                out[i:k] = self._enu(self._compose(S, P))
                 i = k
             else:
                 out[i] = self.position_covariance_enu(int(t[i]))
@@ -885,7 +941,7 @@ __all__ = [
     "STATE_NAMES", "VERTICAL_HOLD", "VERTICAL_FREE", "error_dynamics", "active_states",
     "van_loan", "van_loan_noise", "ModalPropagator", "LinearErrorModel",
     "position_errors_m", "enu_from_position_states", "grid_sum", "rotate_to_nav",
-    "deterministic_config", "NavErrorInputs", "samples_per_step", "initial_state",
+    "deterministic_config", "TruthSamples", "NavErrorInputs", "samples_per_step", "initial_state",
     "LinearModelResult", "run_linear_model", "CovarianceTracker",
     "COVARIANCE_TYPE_UNKNOWN", "COVARIANCE_TYPE_APPROXIMATED",
     "COVARIANCE_TYPE_DIAGONAL_KNOWN", "COVARIANCE_TYPE_KNOWN",
