@@ -913,6 +913,13 @@ class CovarianceTracker:
         ``NavSatFix.position_covariance`` order, row-major)."""
         return self._enu(self._at(t_ns))
 
+    def __call__(self, t_ns: int) -> tuple[NDArray, int] | None:
+        """The INS node's covariance source: ``(cov_enu_m2 (3, 3), covariance_type)``
+        at ``t_ns``, or None when the scenario has no stochastic term."""
+        if not self.enabled:
+            return None
+        return self.position_covariance_enu(t_ns), self.covariance_type
+
     def position_covariances_enu(self, t_ns: ArrayLike) -> NDArray:
         """Bulk form of :meth:`position_covariance_enu` for increasing ``t_ns`` (N, 3, 3)."""
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))

@@ -251,6 +251,10 @@ def test_covariance_type_says_what_is_approximated():
     none = an.CovarianceTracker.from_scenario(load_scenario("paper-fig2"))
     assert none.covariance_type == an.COVARIANCE_TYPE_UNKNOWN
     assert not none.position_covariance_enu(10 * NS).any()
+    assert none(20 * NS) is None                  # the node's covariance source protocol
+    cov, ctype = t_fix(20 * NS)
+    assert ctype == an.COVARIANCE_TYPE_DIAGONAL_KNOWN and cov.shape == (3, 3)
+    assert cov[0, 0] > 0 and cov[1, 1] > 0
 
 
 def test_gauss_markov_with_fixed_gimbal_matches_a_long_correlation_limit():
