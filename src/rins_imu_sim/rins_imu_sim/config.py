@@ -116,6 +116,8 @@ SECTION = Section("imu", (
     Key("rate_hz", 100.0, "IMU sample rate [Hz]", lo=1.0, hi=2000.0),
     Key("seed", 0, "seed of every random draw of the IMU (noise and random constants)",
         kind="int", lo=0, hi=2**63 - 1),
+    Key("lever_arm_m", list(_ZERO3), "position of the accelerometers relative to the gimbal's "
+        "rotation centre, IMU block axes [x, y, z] [m]", kind="vec3", lo=-10.0, hi=10.0),
     GYRO,
     ACCEL,
     TEMPERATURE,
@@ -184,6 +186,7 @@ class ImuConfig:
 
     rate_hz: float = 100.0
     seed: int = 0
+    lever_arm_m: tuple[float, float, float] = _ZERO3
     gyro: GyroConfig = field(default_factory=GyroConfig)
     accel: AccelConfig = field(default_factory=AccelConfig)
     temperature: TemperatureConfig = field(default_factory=TemperatureConfig)
@@ -199,7 +202,8 @@ class ImuConfig:
             the dotted key, the value and what is allowed).
         """
         v = parse(SECTION, data, prefix)
-        return cls(rate_hz=v["rate_hz"], seed=v["seed"], gyro=GyroConfig(**v["gyro"]),
+        return cls(rate_hz=v["rate_hz"], seed=v["seed"], lever_arm_m=v["lever_arm_m"],
+                   gyro=GyroConfig(**v["gyro"]),
                    accel=AccelConfig(**v["accel"]),
                    temperature=TemperatureConfig(**v["temperature"]))
 

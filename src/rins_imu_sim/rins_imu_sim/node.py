@@ -124,7 +124,7 @@ class ImuSimNode(Node):
         self.turntable = _turntable.TurntableConfig.from_dict(tt_values, prefix="turntable")
         self.schedule = self.turntable.schedule()
         self.rate_hz = self.config.rate_hz
-        self.truth = Truth(self.schedule, self.site)
+        self.truth = Truth(self.schedule, self.site, self.config.lever_arm_m)
         self.model = ImuModel(self.config)
         self.set_parameters([Parameter("use_sim_time", value=True)])
 

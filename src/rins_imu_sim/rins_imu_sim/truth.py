@@ -39,9 +39,18 @@ so the integral needs only ``Ic = int cos(theta) dtau`` and ``Is = int sin(theta
 The gimbal's own rate ``omega_vi_i = (q0* a) rate(tau)`` has a rate linear in
 time, so its integral is exactly ``(q0* a) rate(tau_mid) T``.
 
-Lever arm: the IMU is at the rotation centre (no lever arm is modelled; an offset
-``r`` would add ``omega x (omega x r) + alpha x r`` and a Coriolis term to
-``f_b``).
+Lever arm (``imu.lever_arm_m``, zero by default: the paper's IMU sits at the rotation
+centre): accelerometers offset by ``r`` (block axes) from the rotation centre feel, in
+addition to ``-gravity``,
+
+    omega x (omega x r) + alpha x r + 2 omega_ie_b x (omega x r)
+
+(``omega = omega_vi_i``, ``alpha`` its derivative; centripetal, tangential, Coriolis of the
+sensor's velocity over the rotating Earth), integrated in closed form within each piece,
+plus the velocity *step* ``d(omega) x r`` wherever the gimbal rate jumps (the start and end
+of a constant-rate turn). Neglected, and documented: the Earth's centrifugal term on the
+offset (``|omega_ie|^2 r`` = 5e-10 m/s^2 for 0.1 m) and the gravity gradient over it
+(3e-7 m/s^2 for 0.1 m). The angular rates do not depend on the lever arm (rigid block).
 """
 from __future__ import annotations
 
@@ -121,11 +130,18 @@ class Truth:
         The turntable schedule (the one source of truth for the motion).
     site : Site
         Where the vehicle is moored.
+    lever_arm_m : (3,) array_like
+        Position of the accelerometers' common centre relative to the gimbal's rotation
+        centre, in IMU block axes [m] (``imu.lever_arm_m``); zero by default (the paper).
+        See the module doc for the terms it adds to ``dv``.
     """
 
-    def __init__(self, schedule: Schedule, site: Site):
+    def __init__(self, schedule: Schedule, site: Site,
+                 lever_arm_m: ArrayLike = (0.0, 0.0, 0.0)):
         self.schedule = schedule
         self.site = site
+        self.lever_arm_m = np.array(lever_arm_m, dtype=float).reshape(3)
+        self._lever = bool(np.any(self.lever_arm_m != 0.0))
         p = schedule.pieces
         q0_inv = quat_conj(p.q_turn0)                          # (P, 4): vehicle -> IMU at theta=0
         a = p.axis_v                                           # (P, 3) unit turn axes (vehicle)
@@ -186,8 +202,37 @@ class Truth:
             grid = np.insert(t, pos, bps)
             dth, dv = self._smooth(grid)
             starts = np.searchsorted(grid, t[:-1])
-            return np.add.reduceat(dth, starts, axis=0), np.add.reduceat(dv, starts, axis=0)
-        return self._smooth(t)
+            dth, dv = np.add.reduceat(dth, starts, axis=0), np.add.reduceat(dv, starts, axis=0)
+        else:
+            dth, dv = self._smooth(t)
+        if self._lever:
+            self._add_rate_steps(t, dv)
+        return dth, dv
+
+    def _add_rate_steps(self, t: NDArray, dv: NDArray) -> None:
+        """Velocity steps of the offset accelerometers where the gimbal rate jumps.
+
+        A constant-rate turn starts and ends with a rate step: the sensor's velocity
+        ``omega_vb x r`` jumps there, an impulse of specific force. The step at a piece
+        boundary ``b`` belongs to the sample whose interval ``[t_{k-1}, t_k)`` holds b
+        (a boundary belongs to the later piece), so chunking cannot move it.
+        """
+        t0, t1 = int(t[0]), int(t[-1])
+        b = self.schedule.breakpoints(t0 - 1, t1)          # boundaries in [t0, t1)
+        b = b[b > 0]                                       # the run starts at rest
+        if not len(b):
+            return
+        _, i_after, tau_after = self.schedule.locate(b)
+        _, i_before, _ = self.schedule.locate(b - 1)
+        p = self.schedule.pieces
+        dur_before = (p.end_ns[i_before] - p.start_ns[i_before]) / NS
+        _, rate_before, _ = self.schedule.eval_pieces(i_before, dur_before)
+        _, rate_after, _ = self.schedule.eval_pieces(i_after, tau_after)
+        jump = (self._axis_i[i_after] * rate_after[:, None]
+                - self._axis_i[i_before] * rate_before[:, None])   # block axes, continuous
+        step = np.cross(jump, self.lever_arm_m)
+        k = np.searchsorted(t, b, side="right") - 1
+        np.add.at(dv, k, step)
 
     def _smooth(self, grid: NDArray) -> tuple[NDArray, NDArray]:
         """Increments over sub-intervals that each lie within one schedule piece."""
@@ -217,7 +262,37 @@ class Truth:
         dth = np.empty((len(T), 3))
         dv = np.empty((len(T), 3))
         _combine(idx, T, ic, is_, gimbal, self._cw, self._cf, dth, dv)
+        if self._lever and len(turn):
+            dv[turn] += self._lever_turn(it, tau_a[turn], Tt, rate_mid)
         return dth, dv
+
+    def _lever_turn(self, idx: NDArray, tau_a: NDArray, T: NDArray, rate_mid: NDArray
+                    ) -> NDArray:
+        """Lever-arm terms of ``dv`` over turn sub-intervals (module doc), (K, 3).
+
+        With ``omega = a_i rate(tau)`` (fixed axis in the block, rate linear in time):
+        centripetal ``a_i x (a_i x r) int rate^2``, tangential ``accel (a_i x r) T`` and
+        Coriolis ``2 (int rate omega_ie_b dtau) x (a_i x r)``, where ``rate dtau =
+        dtheta`` makes the last integral exact for any profile.
+        """
+        r = self.lever_arm_m
+        a_i = self._axis_i[idx]
+        accel = self.schedule.pieces.accel[idx]
+        theta_a, _, _ = self.schedule.eval_pieces(idx, tau_a)
+        theta_b, _, _ = self.schedule.eval_pieces(idx, tau_a + T)
+        dtheta = rate_mid * T                                  # exact (linear rate)
+        a_x_r = np.cross(a_i, r)
+        int_rate2 = T * (rate_mid * rate_mid + (accel * T) ** 2 / 12.0)
+        centripetal = np.cross(a_i, a_x_r) * int_rate2[:, None]
+        tangential = a_x_r * (accel * T)[:, None]
+        # int cos(theta) dtheta and int sin(theta) dtheta, well conditioned
+        mean = 0.5 * (theta_a + theta_b)
+        half = np.sin(0.5 * dtheta)
+        c_par, c_cos, c_sin = self._cw[idx, 0], self._cw[idx, 1], self._cw[idx, 2]
+        j = (c_par * dtheta[:, None] + c_cos * (2.0 * np.cos(mean) * half)[:, None]
+             + c_sin * (2.0 * np.sin(mean) * half)[:, None])
+        coriolis = 2.0 * np.cross(j, a_x_r)
+        return centripetal + tangential + coriolis
 
     def _gauss_legendre(self, idx: NDArray, tau_a: NDArray, T: NDArray
                         ) -> tuple[NDArray, NDArray]:

@@ -29,7 +29,7 @@ def test_contract_keys_exist_with_their_defaults():
 
 def test_every_key_name_carries_its_unit():
     units = ("_hz", "_deg_h", "_ppm", "_arcsec", "_deg_rth", "_ug", "_ug_rthz", "_s",
-             "_degc", "_deg_h_rth", "_per_deg_s", "_per_g", "_per_g2", "_mm_s")
+             "_degc", "_deg_h_rth", "_per_deg_s", "_per_g", "_per_g2", "_mm_s", "_m")
     for path, key in iter_keys(SECTION):
         if path == "seed":
             continue
@@ -71,8 +71,9 @@ def test_navgrade_switches_every_error_term_on():
         if path in ("rate_hz", "seed") or path.startswith("temperature.") \
                 or path.endswith("_tau_s"):
             continue
-        section, name = path.split(".")
-        v = values[section][name]
+        v = values
+        for part in path.split("."):
+            v = v[part]
         flat = list(v.values()) if isinstance(v, dict) else v if isinstance(v, list) else [v]
         assert any(x != 0 for x in flat), f"navgrade leaves {path} off"
     assert cfg.temperature.warmup_rise_degc > 0

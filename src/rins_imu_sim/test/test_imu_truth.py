@@ -204,3 +204,83 @@ def test_bad_time_arrays():
     with pytest.raises(ValueError):
         tr.increments(np.array([0, 10, 10]))
     assert tr.increments(np.array([5]))[0].shape == (0, 3)
+
+
+LEVER_M = np.array([0.12, -0.07, 0.05])
+
+
+def _lever_reference(schedule, site, t_ns, r):
+    """Lever-arm dv from the pointwise kinematics (full quaternion at every node), dense
+    Gauss-Legendre, plus the velocity steps d(omega) x r at rate discontinuities."""
+    x, w = np.polynomial.legendre.leggauss(16)
+    edges = np.array(sorted(set(t_ns.tolist()) | set(
+        schedule.breakpoints(int(t_ns[0]), int(t_ns[-1])).tolist())), dtype=np.int64)
+    _, idx, tau = schedule.locate(edges[:-1])
+    T = np.diff(edges) / NS
+    taus = tau[:, None] + T[:, None] * 0.5 * (x[None, :] + 1.0)
+    ii = np.repeat(idx[:, None], len(x), axis=1)
+    _, rate, q = schedule.eval_pieces(ii, taus)
+    axis = schedule.pieces.axis_i[ii]
+    omega = axis * rate[..., None]
+    alpha = axis * schedule.pieces.accel[ii][..., None]
+    w_ie = quat_rotate(quat_conj(q), earth.earth_rate_n(site.lat_rad))
+    v_rel = np.cross(omega, r)
+    f = np.cross(omega, v_rel) + np.cross(alpha, r) + 2.0 * np.cross(w_ie, v_rel)
+    dv = T[:, None] * np.einsum("mnj,n->mj", f, w / 2.0)
+    owner = np.searchsorted(t_ns, edges[:-1], side="right") - 1
+    out = np.zeros((len(t_ns) - 1, 3))
+    np.add.at(out, owner, dv)
+    # steps: every piece start in [t0, t1), rate after minus rate at the end of the piece before
+    b = schedule.breakpoints(int(t_ns[0]) - 1, int(t_ns[-1]))
+    b = b[b > 0]
+    after = schedule.state(b)
+    _, ib, _ = schedule.locate(b - 1)
+    p = schedule.pieces
+    _, rate_end, _ = schedule.eval_pieces(ib, (p.end_ns[ib] - p.start_ns[ib]) / NS)
+    jump = after.omega_vi_i - p.axis_i[ib] * rate_end[:, None]
+    np.add.at(out, np.searchsorted(t_ns, b, side="right") - 1, np.cross(jump, r))
+    return out
+
+
+@pytest.mark.parametrize("accel_deg_s2, rate_hz, offset_ns", [(None, 100.0, 0),
+                                                              (None, 7.0, 1234),
+                                                              (6.0, 100.0, 0)])
+def test_lever_arm_matches_pointwise_kinematics(accel_deg_s2, rate_hz, offset_ns):
+    sched = yuan16(accel_deg_s2=accel_deg_s2)
+    n = int(sched.cycle_s * rate_hz)
+    t = sample_times_ns(rate_hz, 0, n + 1) + offset_ns
+    dth0, dv0 = Truth(sched, SITE).increments(t)
+    dth, dv = Truth(sched, SITE, LEVER_M).increments(t)
+    np.testing.assert_array_equal(dth, dth0)               # rigid block: rates unchanged
+    ref = _lever_reference(sched, SITE, t, LEVER_M)
+    assert np.max(np.abs((dv - dv0) - ref)) < TOL_DV
+    # the terms are really there: centripetal w_R^2 |r| dt = 6e-5 m/s per 100 Hz sample
+    assert np.max(np.abs(dv - dv0)) > 3e-5
+
+
+def test_lever_arm_analytic_values_in_turn_1():
+    """Turn 1 (+U about block z at attitude A) with r = (0.1, 0, 0): a velocity step of
+    w_R r_x along y at 30 s and back at 45 s, centripetal -w_R^2 r_x along x between."""
+    r = np.array([0.1, 0.0, 0.0])
+    w_r = 12.0 * DEG
+    t = sample_times_ns(100.0, 2990, 4511)
+    _, dv0 = truth_increments(yuan16(), SITE, t)
+    _, dv = Truth(yuan16(), SITE, r).increments(t)
+    extra = dv - dv0
+    k_start, k_end = 3000 - 2990, 4500 - 2990             # samples starting at 30 s, 45 s
+    assert extra[k_start, 1] == pytest.approx(w_r * 0.1, rel=1e-3)
+    assert extra[k_end, 1] == pytest.approx(-w_r * 0.1, rel=1e-3)
+    inside = slice(k_start + 1, k_end)
+    # Coriolis with Earth rate is 2 W |w x r| ~ 3e-6 m/s^2 against 4.4e-3: 1e-3 relative
+    np.testing.assert_allclose(extra[inside, 0], -w_r**2 * 0.1 * 0.01, rtol=2e-3)
+    assert np.all(extra[:k_start] == 0.0) and np.all(extra[k_end + 1:] == 0.0)
+
+
+def test_lever_arm_chunking_invariance():
+    sched = yuan16()
+    tr = Truth(sched, SITE, LEVER_M)
+    t = sample_times_ns(100.0, 0, 12_001)
+    whole = tr.increments(t)[1]
+    cuts = [0, 2999, 3000, 3001, 4500, 4501, 7500, 12_000]   # chunk edges on turn starts/ends
+    parts = np.concatenate([tr.increments(t[a:b + 1])[1] for a, b in zip(cuts[:-1], cuts[1:])])
+    np.testing.assert_array_equal(parts, whole)

@@ -151,7 +151,7 @@ class BatchEngine:
         self.schedule = scenario.turntable.schedule()
         enc = scenario.turntable.encoder
         self.encoder = EncoderModel(enc.resolution_arcsec, enc.latency_s)
-        self.truth = Truth(self.schedule, scenario.site)
+        self.truth = Truth(self.schedule, scenario.site, scenario.imu.lever_arm_m)
         self.imu = ImuModel(scenario.imu)
         self.nav = Navigator(scenario.site, scenario.ins)
         self.n_samples = sample_index(self.rate_hz, int(round(scenario.duration_s * NS)))
