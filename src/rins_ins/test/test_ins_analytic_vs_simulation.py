@@ -2,12 +2,17 @@
 
 The linear model and the simulation share nothing but the IMU error model and the
 schedule: the simulation runs the strapdown mechanisation (coning, sculling, WGS-84)
-on the erroneous increments; the model integrates eqs. (1)-(2). What separates them
-is second order in the error (the strapdown is nonlinear: ``W cos(L + dlat)``,
-``1 / cos(L + dlat)``, ...): relative size ``dlat * max(tan L, 1 / tan L)``, i.e.
-1e-4 % for metre-level errors, but 0.1 % at the fixed gimbal's 4.4 km (7e-4 rad)
-errors. (That it is the linearisation and not a model error shows in its scaling:
-halving the bias halves the relative residual, negating it keeps its sign.)
+on the erroneous increments; the model integrates eqs. (1)-(2). What separates them:
+
+* terms second order in the error (the strapdown is nonlinear: ``W cos(L + dlat)``,
+  ``1 / cos(L + dlat)``, ...), of relative size ``dlat * max(tan L, 1 / tan L)``:
+  0.1 % at the fixed gimbal's 4.4 km (7e-4 rad) errors. That this is the
+  linearisation and not a model error shows in its scaling: halving the bias halves
+  the relative residual, negating it keeps its sign;
+* the simulation's own numerical floor (``ideal``: 0.3 mm of latitude error in 6 h)
+  and the model's discretisation (< 2e-5 relative, see ``rins_ins.analytic``): what
+  remains for the metre-level rotating scenarios, 0.6 mm in 6 h (0.006 % of the
+  9.3 m peak of Fig. 2).
 """
 from __future__ import annotations
 
