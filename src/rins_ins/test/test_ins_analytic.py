@@ -99,7 +99,26 @@ def test_periodic_inputs_equal_the_sequential_run():
     seq._period_steps = None
     a = periodic.steps(0, 1500)
     b = seq.steps(0, 1500)
-    assert_allclose(a, b, rtol=0, atol=1e-15 * np.abs(b).max(axis=0).max())
+    scale = np.abs(b).max()
+    assert_allclose(a, b, rtol=0, atol=1e-15 * scale)
+    # a final partial step (7 of 20 samples of step 1500) on both paths
+    assert_allclose(periodic.partial(1500, 7), seq.partial(1500, 7), rtol=0,
+                    atol=1e-15 * scale)
+    # and the sequential path restarts cleanly after it
+    assert_allclose(seq.steps(1500, 1510), periodic.steps(1500, 1510), rtol=0,
+                    atol=1e-15 * scale)
+
+
+def test_free_vertical_channel_diverges_at_sqrt_2g_over_r():
+    """Free-inertial height: dv_U' = 2 g / R dh, the unstable root sqrt(2 g / R)
+    (time constant 9.5 min); the horizontal couplings move it by O(W^2 / (2 g / R))
+    = 1e-3 relative."""
+    F, _ = an.error_dynamics(LAT, 0.0, "free")
+    g = float(earth.normal_gravity(LAT, 0.0))
+    root = np.max(np.linalg.eigvals(F).real)
+    assert_allclose(root, math.sqrt(2 * g / math.sqrt(RM * RN)), rtol=3e-3)
+    Fh, _ = an.error_dynamics(LAT, 0.0, "hold")
+    assert np.max(np.abs(np.linalg.eigvals(Fh).real)) < 1e-12
 
 
 # ------------------------------------------------------------------ physics
