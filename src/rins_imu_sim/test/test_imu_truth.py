@@ -37,13 +37,13 @@ def _rates(schedule, site, idx, tau):
 def _reference(schedule, site, t_ns, nodes=16):
     """Dense composite Gauss-Legendre of the full rotation, split at breakpoints.
 
-    Panels of at most 0.05 rad of turn: 16-point Gauss-Legendre of cos/sin over 0.05 rad
-    is exact to far below 1e-16 relative (remainder ~ 0.05^32 / 32!).
+    Panels of at most 0.2 rad of turn: 16-point Gauss-Legendre of cos/sin over 0.2 rad
+    is exact to far below 1e-16 relative (remainder ~ 0.2^32 / 32!).
     """
     assert np.allclose(site.rot_n_vehicle, [0, 0, 0, 1])
     max_rate = float(np.max(np.abs(schedule.pieces.rate0) + np.abs(schedule.pieces.accel)
                             * (schedule.pieces.end_ns - schedule.pieces.start_ns) / NS))
-    panels = max(1, int(np.ceil(max_rate * np.max(np.diff(t_ns)) / NS / 0.05)))
+    panels = max(1, int(np.ceil(max_rate * np.max(np.diff(t_ns)) / NS / 0.2)))
     x, w = np.polynomial.legendre.leggauss(nodes)
     u = ((np.arange(panels)[:, None] + 0.5 * (x[None, :] + 1.0)) / panels).ravel()
     wt = np.tile(w, panels) / (2.0 * panels)
