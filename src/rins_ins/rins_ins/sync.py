@@ -53,13 +53,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rins_common.rotation import IDENTITY, quat_from_rotvec, quat_mul, quat_normalize
+from rins_common.rotation import quat_from_rotvec, quat_mul, quat_normalize
 from rins_common.units import NS
 
 from .config import InsConfig
 from .navigator import slerp
 from .outputs import (STATUS_BACKWARDS, STATUS_CLOCK_JUMP, STATUS_DUPLICATE,
                       STATUS_GIMBAL_MISSING, STATUS_IMU_GAP, STATUS_NONFINITE, Counters)
+
+
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+_ZERO3 = (0.0, 0.0, 0.0)
 
 
 @dataclass
@@ -106,8 +110,8 @@ class _Imu:
 
 @dataclass
 class _Gimbal:
-    q: NDArray
-    omega: NDArray
+    q: tuple[float, float, float, float]   # rot_vehicle_imu, unit
+    omega: tuple[float, float, float]      # omega_vi_i [rad/s]
 
 
 @dataclass
@@ -148,13 +152,13 @@ class StreamSync:
         self._newest_gimbal: int | None = None
         self._now_ns: int | None = None            # newest /clock
         self._last_t = int(t0_ns)                  # newest released stamp
-        self._last_g: tuple[int, _Gimbal] = (int(t0_ns), _Gimbal(IDENTITY.copy(), np.zeros(3)))
+        self._last_g: tuple[int, _Gimbal] = (int(t0_ns), _Gimbal(_IDENTITY, _ZERO3))
         self._period_ns: int | None = None
         self._gimbal_new_epoch = False             # gimbal restarted before the IMU
         self._carry = 0                            # flags for the next accepted sample
         self._carry_next = 0                       # flags for the next released sample
         self._segments: list[Segment] = []
-        self._open = _Open(False, IDENTITY.copy())
+        self._open = _Open(False, np.array(_IDENTITY))
         self._open.t.append(int(t0_ns))
         self.events = 0                            # STATUS_* seen since the last take_events
 
@@ -162,8 +166,9 @@ class StreamSync:
     def add_imu(self, t_ns: int, omega_ib_b: ArrayLike, f_b: ArrayLike) -> None:
         """One IMU message: interval means of rate [rad/s] and specific force [m/s^2]."""
         t = int(t_ns)
-        w = tuple(float(x) for x in np.asarray(omega_ib_b, dtype=float).reshape(3))
-        a = tuple(float(x) for x in np.asarray(f_b, dtype=float).reshape(3))
+        # plain floats: this runs once per sample in the node (no numpy per sample)
+        w = tuple(map(float, omega_ib_b))
+        a = tuple(map(float, f_b))
         newest = self._last_t if self._newest_imu is None else self._newest_imu
         if t == newest:
             self._flag(STATUS_DUPLICATE)
@@ -177,7 +182,7 @@ class StreamSync:
                 self.counters.backwards += 1
             return
         self._newest_imu = t
-        if not all(math.isfinite(x) for x in w + a):
+        if not all(map(math.isfinite, w + a)):
             # dropped; the next valid sample bridges its interval (no gap counted)
             self._flag(STATUS_NONFINITE)
             self.counters.nonfinite += 1
@@ -190,8 +195,8 @@ class StreamSync:
     def add_gimbal(self, t_ns: int, rot_vehicle_imu: ArrayLike, omega_vi_i: ArrayLike) -> None:
         """One gimbal state: ``rot_vehicle_imu`` (x, y, z, w) and ``omega_vi_i`` [rad/s]."""
         t = int(t_ns)
-        q = np.asarray(rot_vehicle_imu, dtype=float).reshape(4)
-        w = np.asarray(omega_vi_i, dtype=float).reshape(3)
+        q = tuple(map(float, rot_vehicle_imu))
+        w = tuple(map(float, omega_vi_i))
         if self._newest_gimbal is not None and self._newest_gimbal - t > self._jump_ns:
             # the gimbal stream restarted: forget the old epoch; its new samples are
             # kept for the IMU stream's restart unless that has already happened
@@ -200,7 +205,8 @@ class StreamSync:
             imu = self._last_t if self._newest_imu is None else self._newest_imu
             self._gimbal_new_epoch = self._newest_gimbal - imu <= self._jump_ns
             self._newest_gimbal = None
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(w))) or not np.any(q):
+        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        if not all(map(math.isfinite, q + w)) or not norm > 0.0:
             self._flag(STATUS_NONFINITE)
             self.counters.nonfinite += 1
             self._note_gimbal_time(t)
@@ -212,7 +218,7 @@ class StreamSync:
         ahead = t - imu > self._jump_ns and not self._gimbal_new_epoch
         if t in self._gimbal or stale or ahead:
             return
-        self._gimbal[t] = _Gimbal(quat_normalize(q), w.copy())
+        self._gimbal[t] = _Gimbal((q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm), w)
         self._gimbal_order.append(t)
         self._note_gimbal_time(t)
         while len(self._gimbal_order) > self._max:
@@ -308,8 +314,8 @@ class StreamSync:
         t0, g0 = before
         if after is not None and t0 < t:
             t1, g1 = after
-            return slerp(g0.q, g1.q, np.array((t - t0) / (t1 - t0)))
-        return quat_mul(g0.q, quat_from_rotvec(g0.omega * ((t - t0) / NS)))
+            return slerp(np.array(g0.q), np.array(g1.q), np.array((t - t0) / (t1 - t0)))
+        return quat_mul(np.array(g0.q), quat_from_rotvec(np.array(g0.omega) * ((t - t0) / NS)))
 
     def _emit(self, s: _Imu, g: _Gimbal | None) -> None:
         status = s.status
@@ -317,7 +323,7 @@ class StreamSync:
             q = self._gimbal_for(s.t_ns)
             status |= STATUS_GIMBAL_MISSING
             self.counters.gimbal_missing += 1
-            g_used = _Gimbal(np.asarray(q, dtype=float), np.zeros(3))
+            g_used = _Gimbal(tuple(map(float, q)), _ZERO3)
         else:
             q = g.q
             g_used = g
@@ -328,7 +334,7 @@ class StreamSync:
         if s.restart:
             # the new start: its interval lies before it, so it only sets time and gimbal
             self._close_open()
-            self._open = _Open(True, np.asarray(q, dtype=float).copy())
+            self._open = _Open(True, np.array(q, dtype=float))
             self._open.t.append(s.t_ns)
             self._last_g = (s.t_ns, g_used)
             self._carry_next = STATUS_CLOCK_JUMP
@@ -350,7 +356,7 @@ class StreamSync:
         o.t.append(s.t_ns)
         o.dth.append(tuple(x * dt_s for x in s.omega))
         o.dv.append(tuple(x * dt_s for x in s.accel))
-        o.q.append(np.asarray(q, dtype=float))
+        o.q.append(q)
         o.status.append(status)
         self._last_t = s.t_ns
         self._evict(s.t_ns)
@@ -372,7 +378,7 @@ class StreamSync:
                 dv_b=np.array(o.dv, dtype=float).reshape(n, 3),
                 rot_vehicle_imu=np.array(o.q, dtype=float).reshape(n, 4),
                 status=np.array(o.status, dtype=np.int64)))
-        self._open = _Open(False, self._last_g[1].q.copy())
+        self._open = _Open(False, np.array(self._last_g[1].q))
         self._open.t.append(self._last_t)
 
     def _clock_jump(self, t: int, w: tuple, a: tuple) -> None:
