@@ -61,6 +61,8 @@ class Analysis:
     closed_paper: NDArray | None      # the paper's truncation at the cycle samples [m]
     closed_dense: Curve | None        # full closed form every 60 s (for the plot)
     closed_note: str
+    sigma: Curve | None = None        # 1-sigma north/east [m] from the covariance tracker
+    sigma_note: str = ""
     rows: list[tuple[str, str]] = field(default_factory=list)
 
 
@@ -155,8 +157,31 @@ def analyze(scenario, with_ms: bool = True) -> Analysis:
     if dense is not None:
         dense.wall_s = time.perf_counter() - t0
     a = Analysis(scenario, linear, ms, ms_note, t_cyc, full, paper, dense, note)
+    a.sigma, a.sigma_note = sigma_curve(scenario)
     a.rows = table_rows(a)
     return a
+
+
+def sigma_curve(scenario, step_s: float = 60.0) -> tuple[Curve | None, str]:
+    """1-sigma latitude/longitude error [m] every ``step_s`` from the covariance tracker
+    (None when the scenario has no stochastic term)."""
+    from rins_ins.analytic import CovarianceTracker
+
+    tracker = CovarianceTracker.from_scenario(scenario)
+    if not tracker.enabled:
+        return None, ""
+    t0 = time.perf_counter()
+    t_s = np.arange(step_s, float(scenario.duration_s) + 1e-9, step_s)
+    cov = tracker.position_covariances_enu(np.round(t_s * NS).astype(np.int64))
+    curve = Curve("1-sigma (covariance)", np.concatenate([[0.0], t_s]),
+                  np.sqrt(np.concatenate([[0.0], cov[:, 1, 1]])),
+                  np.sqrt(np.concatenate([[0.0], cov[:, 0, 0]])),
+                  wall_s=time.perf_counter() - t0)
+    kinds = {1: "APPROXIMATED", 2: "DIAGONAL_KNOWN"}
+    note = f"covariance type {kinds.get(tracker.covariance_type, tracker.covariance_type)}"
+    if tracker.approximations:
+        note += " (" + "; ".join(tracker.approximations) + ")"
+    return curve, note
 
 
 def _peak(t: NDArray, v: NDArray) -> tuple[float, float]:
@@ -218,6 +243,10 @@ def table_rows(a: Analysis) -> list[tuple[str, str]]:
                      f"{d:.4g} m = {100 * d / ref_peak:.2f} % of the peak"))
     if a.closed_note:
         rows.append(("closed form note", a.closed_note))
+    if a.sigma is not None:
+        rows.append(("final 1-sigma lat / lon error",
+                     f"{a.sigma.north_m[-1]:.4g} m / {a.sigma.east_m[-1]:.4g} m; "
+                     f"{a.sigma_note}; computed in {a.sigma.wall_s:.2f} s"))
     return rows
 
 
@@ -253,8 +282,15 @@ def write_outputs(a: Analysis, out: Path) -> list[Path]:
                         {"marker": "v", "color": "tab:orange", "ls": ":", "lw": 1.0}))
     title = f"{sc.name}: latitude error (M&S, linear model, closed form)"
     paths = [plots.comparison_figure(series, "lat_m", title, out / "latitude.png", samples)]
-    paths.append(plots.error_figure(series, ("lat_m", "lon_m", "lat_arcsec", "lon_arcsec",
-                                             "radial_nmi"), f"{sc.name}: position error",
+    pos_series = list(series)
+    if a.sigma is not None:
+        sg = a.sigma
+        pos_series.append(plots.Series.from_metres("+1 sigma (covariance)", sg.t_s, sg.north_m,
+                                                   sg.east_m, site, color="tab:gray", lw=0.8))
+        pos_series.append(plots.Series.from_metres("-1 sigma", sg.t_s, -sg.north_m, -sg.east_m,
+                                                   site, color="tab:gray", lw=0.8))
+    paths.append(plots.error_figure(pos_series, ("lat_m", "lon_m", "lat_arcsec", "lon_arcsec",
+                                                 "radial_nmi"), f"{sc.name}: position error",
                                     out / "position.png"))
     txt = format_table(a.rows)
     (out / "analysis.txt").write_text(txt)
