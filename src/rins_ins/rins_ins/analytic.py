@@ -379,8 +379,12 @@ def deterministic_config(imu: "ImuConfig") -> "ImuConfig":
 
 
 def _time_invariant(imu: "ImuConfig") -> bool:
-    """True when no error term depends on time except through the motion (no
-    temperature coefficient acting on a varying temperature)."""
+    """True when no error term depends on time except through the motion: no noise
+    and no temperature coefficient acting on a varying temperature."""
+    g, a = imu.gyro, imu.accel
+    if (g.arw_deg_rth or g.bias_instability_deg_h or g.rrw_deg_h_rth or g.pulse_weight_arcsec
+            or a.vrw_ug_rthz or a.bias_instability_ug or a.pulse_weight_mm_s):
+        return False
     t = imu.temperature
     varies = t.warmup_rise_degc != 0.0 or t.daily_amplitude_degc != 0.0
     coeffs = (imu.gyro.bias_tc_deg_h_per_degc, imu.gyro.scale_factor_tc_ppm_per_degc,

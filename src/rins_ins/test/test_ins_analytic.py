@@ -292,3 +292,35 @@ def test_gauss_markov_with_fixed_gimbal_matches_a_long_correlation_limit():
     a = an.CovarianceTracker.from_scenario(gm).position_covariance_enu(t)
     b = an.CovarianceTracker.from_scenario(rc).position_covariance_enu(t)
     assert_allclose(a[:2, :2], b[:2, :2], rtol=5e-3, atol=5e-3 * np.abs(b).max())
+
+
+def test_covariance_matches_a_monte_carlo_of_the_imu_model():
+    """Independent of the tracker's noise bookkeeping: 200 seeds of the IMU model itself
+    (random-constant gyro bias drawn from its sigma, ARW and VRW noise on), rotated by
+    the schedule and run through the deterministic model; the sample covariance of the
+    north/east errors against the tracker. Sample variances of 200 draws have a
+    relative standard error sqrt(2/200) = 10 %; asserted within 35 % (3.5 sigma)."""
+    from dataclasses import replace
+
+    sc = load_scenario("paper-fig2", sets=["imu.rate_hz=10", "imu.gyro.bias_deg_h=[0,0,0]",
+                                           "imu.gyro.bias_sigma_deg_h=0.01",
+                                           "imu.gyro.arw_deg_rth=0.01",
+                                           "imu.accel.vrw_ug_rthz=100"], duration="15min")
+    sched = sc.turntable.schedule()
+    T = 900
+    ends = []
+    for seed in range(200):
+        imu = replace(sc.imu, seed=seed)
+        src = an.NavErrorInputs(sched, SITE, imu, 10)
+        assert src._period_steps is None            # noise: never reused
+        model = an.LinearErrorModel(SITE, 1.0)
+        x = model.step(src.steps(0, T))
+        ends.append(an.position_errors_m(SITE, x[[299, 899]])[:2])
+    ends = np.array(ends)                            # (seeds, 2 [N, E], 2 times)
+    tracker = an.CovarianceTracker.from_scenario(sc)
+    for i, t in enumerate((300, 900)):
+        cov = tracker.position_covariance_enu(t * NS)
+        var_n = np.var(ends[:, 0, i])
+        var_e = np.var(ends[:, 1, i])
+        assert_allclose(var_n, cov[1, 1], rtol=0.35)
+        assert_allclose(var_e, cov[0, 0], rtol=0.35)
