@@ -235,7 +235,7 @@ def parse_duration(text: str | float | int, what: str = "--duration") -> float:
                             "of seconds or a number with s, min, h or d (e.g. 90s, 30min, 2h, 14d)")
         value = float(m.group(1)) * _DURATION_UNIT[m.group(2)]
     if not math.isfinite(value) or value <= 0:
-        raise UserError(f"{what}: {text!r} is not allowed; expected a duration > 0")
+        raise UserError(f"{what}: {text!r} is not allowed; expected a finite duration > 0")
     return value
 
 

@@ -308,15 +308,19 @@ def test_covariance_matches_a_monte_carlo_of_the_imu_model():
                                            "imu.accel.vrw_ug_rthz=100"], duration="15min")
     sched = sc.turntable.schedule()
     T = 900
-    ends = []
+    truth = an.TruthSamples(sched, SITE, sc.imu.rate_hz)
+    u = []
     for seed in range(200):
-        imu = replace(sc.imu, seed=seed)
-        src = an.NavErrorInputs(sched, SITE, imu, 10)
+        src = an.NavErrorInputs(sched, SITE, replace(sc.imu, seed=seed), 10, truth)
         assert src._period_steps is None            # noise: never reused
-        model = an.LinearErrorModel(SITE, 1.0)
-        x = model.step(src.steps(0, T))
-        ends.append(an.position_errors_m(SITE, x[[299, 899]])[:2])
-    ends = np.array(ends)                            # (seeds, 2 [N, E], 2 times)
+        u.append(src.steps(0, T))
+    model = an.LinearErrorModel(SITE, 1.0)
+    prop = model.propagator(1.0)                    # every seed as one more column
+    xa = prop.run(np.stack(u, axis=-1), np.zeros((len(model.active), len(u))))
+    x = np.zeros((T, 9, len(u)))
+    x[:, model.active] = xa
+    north, east, _ = an.position_errors_m(SITE, np.moveaxis(x[[299, 899]], 1, -1))
+    ends = np.stack([north.T, east.T], axis=1)       # (seeds, 2 [N, E], 2 times)
     tracker = an.CovarianceTracker.from_scenario(sc)
     for i, t in enumerate((300, 900)):
         cov = tracker.position_covariance_enu(t * NS)

@@ -385,6 +385,13 @@ class Bag:
         except Exception as exc:  # noqa: BLE001
             raise UserError(f"bag {str(self.path)!r} is corrupted: reading failed "
                             f"({_reason(exc)})") from None
+        # A damaged chunk without a checksum can end early without an error (rosbags
+        # skips what it cannot parse): the metadata's counts tell. Never lose silently.
+        short = [(t, n, self.count(t)) for t, n in read.items() if n < self.count(t)]
+        if short:
+            raise UserError(f"bag {str(self.path)!r} is corrupted: only "
+                            + ", ".join(f"{n} of {m} {t}" for t, n, m in short)
+                            + " messages could be read")
 
     def sampled(self, topic: str, max_points: int) -> Iterator[tuple[int, Any]]:
         """Every k-th decoded message of ``topic`` (k chosen so at most ``max_points``
