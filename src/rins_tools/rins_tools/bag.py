@@ -374,8 +374,10 @@ class Bag:
         if not conns:
             return
         store = typestore()
+        read = dict.fromkeys((c.topic for c in conns), 0)
         try:
             for conn, t_ns, data in self._reader.messages(connections=conns):
+                read[conn.topic] += 1
                 if raw:
                     yield conn.topic, t_ns, data
                 else:
