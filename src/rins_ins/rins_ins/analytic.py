@@ -52,8 +52,7 @@ is a first-order recursion ``z_{k+1} = lambda z_k + (V^-1 Gamma u)_k`` run by
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Callable, Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -61,6 +60,7 @@ import scipy.signal
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common import earth
+from rins_common.rotation import quat_rotate, skew
 from rins_common.site import Site
 from rins_common.units import ARCSEC, NMI, NS
 
@@ -117,15 +117,15 @@ def error_dynamics(lat_rad: float, height_m: float = 0.0, vertical: str = VERTIC
     w_ie = np.array([0.0, w * cl, w * sl])
     F = np.zeros((9, 9))
     # eq. (2): phi' = -w_in x phi + d_w_in - eps_n; w_in = w_ie at rest
-    F[PHI, PHI] = -_skew(w_ie)
+    F[PHI, PHI] = -skew(w_ie)
     F[0, 4] = -1.0 / rm_h                       # d_w_en_E = -dv_N / M
     F[1, 3] = 1.0 / rn_h                        # d_w_en_N = dv_E / N
     F[2, 3] = tl / rn_h                         # d_w_en_U = dv_E tanL / N
     F[1, 6] = -w * sl                           # d_w_ie = W (0, -sinL, cosL) dlat
     F[2, 6] = w * cl
     # eq. (1): dv' = f_n x phi - 2 w_ie x dv + nabla_n + dg
-    F[DV, PHI] = _skew(np.array([0.0, 0.0, g]))
-    F[DV, DV] = -2.0 * _skew(w_ie)
+    F[DV, PHI] = skew(np.array([0.0, 0.0, g]))
+    F[DV, DV] = -2.0 * skew(w_ie)
     # normal gravity error: dg_U = -(dg/dh dh + dg/dL dlat) (gravity points down)
     dg_dh = float(earth.normal_gravity(lat_rad, height_m + 0.5)
                   - earth.normal_gravity(lat_rad, height_m - 0.5))
@@ -152,10 +152,6 @@ def active_states(vertical: str) -> NDArray:
     if vertical == VERTICAL_HOLD:
         return np.array([i for i in range(9) if i not in HELD_STATES])
     return np.arange(9)
-
-
-def _skew(v: NDArray) -> NDArray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def van_loan(F: NDArray, G: NDArray, h: float) -> tuple[NDArray, NDArray]:
@@ -356,7 +352,6 @@ def grid_sum(values: NDArray, per_step: int) -> NDArray:
 
 def rotate_to_nav(rot_n_imu: NDArray, v_b: NDArray) -> NDArray:
     """Rotate IMU-frame vectors into ENU with the quaternions ``rot_n_imu`` (N, 4)."""
-    from rins_common.rotation import quat_rotate
     return quat_rotate(rot_n_imu, v_b)
 
 
