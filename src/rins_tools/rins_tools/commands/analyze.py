@@ -268,13 +268,14 @@ def write_outputs(a: Analysis, out: Path) -> list[Path]:
                                                color="black", lw=1.2))
     series.append(plots.Series.from_metres(lin.label, lin.t_s, lin.north_m, lin.east_m, site,
                                            color="tab:blue", lw=1.0, ls="--"))
+    every = "once per cycle" if sc.turntable.schedule().cycle_ns else "hourly (no rotation)"
     samples = []
     if ms is not None:
-        samples.append(("M&S, once per cycle", a.cycle_t_s,
+        samples.append((f"M&S, {every}", a.cycle_t_s,
                         _at(a.cycle_t_s, ms.t_s, ms.north_m),
                         {"marker": "s", "color": "black", "mfc": "none"}))
     if a.closed is not None:
-        samples.append(("Equation (closed form), once per cycle", a.cycle_t_s, a.closed,
+        samples.append((f"Equation (closed form), {every}", a.cycle_t_s, a.closed,
                         {"marker": "^", "color": "tab:red", "ls": "-", "lw": 1.0}))
     if a.closed_paper is not None:
         samples.append(("Equation, the paper's truncation", a.cycle_t_s, a.closed_paper,
