@@ -58,6 +58,7 @@ class Analysis:
     cycle_t_s: NDArray
     closed: NDArray | None            # full closed form at the cycle samples [m]
     closed_paper: NDArray | None      # the paper's truncation at the cycle samples [m]
+    closed_coupled: NDArray | None    # full, with the Earth-rate-coupled Schuler frequency
     closed_dense: Curve | None        # full closed form every 60 s (for the plot)
     closed_note: str
     sigma: Curve | None = None        # 1-sigma north/east [m] from the covariance tracker
@@ -87,8 +88,9 @@ def simulate_ms(scenario) -> tuple[Curve | None, str]:
 def closed_form_curves(scenario, t_cycle_s: NDArray, dense_step_s: float = 60.0):
     """Full and paper-truncated closed form at the cycle samples, full every 60 s.
 
-    Returns ``(full, paper, dense_curve, note)``; arrays are None when the closed form
-    does not apply (acceleration-limited turns, or no gyro term it covers).
+    Returns ``(full, paper, coupled, dense_curve, note)``; arrays are None when the
+    closed form does not apply (acceleration-limited turns, or no gyro term it covers).
+    ``coupled`` is the full closed form with ``sqrt(w_s^2 + w_f^2)`` for ``w_s``.
     """
     from rins_ins import closed_form as cf
     from rins_ins.analytic import deterministic_config
@@ -101,19 +103,23 @@ def closed_form_curves(scenario, t_cycle_s: NDArray, dense_step_s: float = 60.0)
     if terms.other:
         notes.append("not in the closed form (linear model only): " + ", ".join(terms.other))
     if not terms.any:
-        return None, None, None, "; ".join(["no gyro term the closed form covers"] + notes)
+        return None, None, None, None, "; ".join(["no gyro term the closed form covers"]
+                                                 + notes)
     dur = float(scenario.duration_s)
     dense_t = np.arange(0.0, dur + 1e-9, dense_step_s)
     try:
         args = dict(bias_b=terms.bias, k_b=terms.k, asym_b=terms.asym, dyn_b=terms.dyn)
         full = cf.latitude_error_m(sched, site.lat_rad, site.height_m, t_cycle_s, **args)
+        coupled = cf.latitude_error_m(sched, site.lat_rad, site.height_m, t_cycle_s,
+                                      coupled=True, **args)
         dense = cf.latitude_error_m(sched, site.lat_rad, site.height_m, dense_t, **args)
         include = paper_truncation(terms)
         paper = (cf.latitude_error_m(sched, site.lat_rad, site.height_m, t_cycle_s,
                                      include=include, **args) if include else None)
     except ValueError as exc:
-        return None, None, None, f"closed form not applicable: {exc}"
-    return full, paper, Curve("closed form (every 60 s)", dense_t, dense), "; ".join(notes)
+        return None, None, None, None, f"closed form not applicable: {exc}"
+    return (full, paper, coupled, Curve("closed form (every 60 s)", dense_t, dense),
+            "; ".join(notes))
 
 
 def paper_truncation(terms) -> frozenset | None:
@@ -152,10 +158,10 @@ def analyze(scenario, with_ms: bool = True) -> Analysis:
     sched = scenario.turntable.schedule()
     t_cyc = cf.cycle_times_s(sched, float(scenario.duration_s))
     t0 = time.perf_counter()
-    full, paper, dense, note = closed_form_curves(scenario, t_cyc)
+    full, paper, coupled, dense, note = closed_form_curves(scenario, t_cyc)
     if dense is not None:
         dense.wall_s = time.perf_counter() - t0
-    a = Analysis(scenario, linear, ms, ms_note, t_cyc, full, paper, dense, note)
+    a = Analysis(scenario, linear, ms, ms_note, t_cyc, full, paper, coupled, dense, note)
     a.sigma, a.sigma_note = sigma_curve(scenario)
     a.rows = table_rows(a)
     return a
@@ -234,6 +240,11 @@ def table_rows(a: Analysis) -> list[tuple[str, str]]:
             d = np.nanmax(np.abs(a.closed - ms_cyc))
             rows.append(("max |closed form - M&S| at cycles",
                          f"{d:.4g} m = {100 * d / ref_peak:.2f} % of the peak"))
+    if a.closed_coupled is not None:
+        d = np.nanmax(np.abs(a.closed_coupled - lin_cyc))
+        rows.append(("closed form, coupled Schuler freq.",
+                     f"max |coupled - linear| {d:.4g} m = {100 * d / ref_peak:.2f} % of the peak "
+                     "(w_s -> sqrt(w_s^2 + w_f^2))"))
     if a.closed_paper is not None:
         pp, tp = _peak(a.cycle_t_s, a.closed_paper)
         d = np.nanmax(np.abs(a.closed_paper - lin_cyc))
