@@ -64,3 +64,16 @@ def test_linear_model_equals_simulation_24h(name, tol):
     the second-order residual of the 7e-4 rad error, asserted 0.12 %."""
     peak, d_lat, _ = _compare(name, None)
     assert d_lat < tol
+
+
+@pytest.mark.parametrize("lat_deg,height_m", [(-30.0, 500.0), (60.0, 0.0)])
+def test_other_sites(lat_deg, height_m):
+    """Southern hemisphere and high latitude, with a height: the same agreement
+    (measured <= 0.012 % at 6 h; here 2 h)."""
+    sc = load_scenario("paper-fig3", sets=[f"site.latitude_deg={lat_deg}",
+                                           f"site.height_m={height_m}"], duration="2h")
+    sim = batch.simulate(sc)
+    lin = an.run_linear_model(sc)
+    k = np.searchsorted(lin.t_ns, sim.t_ns)
+    lat = np.asarray(sim.errors.lat_error_m)
+    assert np.abs(lin.north_m[k] - lat).max() < 5e-4 * np.abs(lat).max()
