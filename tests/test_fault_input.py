@@ -427,7 +427,7 @@ def test_node_refuses_bad_parameter(ros_domain, node, param, fragments):
         pytest.skip(f"{exe} is not built (./rins builds it)")
     try:
         proc = subprocess.run([str(exe), "--ros-args", "-p", param], capture_output=True,
-                              text=True, timeout=60, env=ros_domain.env)
+                              text=True, timeout=20, env=ros_domain.env)
     except subprocess.TimeoutExpired:
         pytest.fail(f"{script} started with the bad parameter {param} instead of refusing")
     out = proc.stdout + proc.stderr

@@ -73,3 +73,35 @@ def _set(d: dict[str, Any], parts: list[str], value: Any) -> None:
     for p in parts[:-1]:
         d = d.setdefault(p, {})
     d[parts[-1]] = value
+
+
+def reject_undeclared(node: Node) -> None:
+    """Refuse a parameter override (``-p``, a parameters file) that ``node`` does not declare.
+
+    ROS ignores such overrides silently, so a misspelt or mis-prefixed key
+    (``imu.rate_hz`` for the IMU node's ``rate_hz``) would run with the default without
+    a word. Call it after every ``declare_section`` of the node.
+
+    Raises
+    ------
+    UserError
+        Naming the parameter, its value, the likely intended names and what is allowed.
+    """
+    import difflib
+
+    from .errors import UserError
+
+    overrides = getattr(node, "_parameter_overrides", {})  # rclpy keeps them only here
+    unknown = sorted(n for n in overrides if not node.has_parameter(n))
+    if not unknown:
+        return
+    name = unknown[0]
+    declared = sorted(node.list_parameters([], 0).names)
+    guess = [d for d in declared if name.endswith("." + d) or d.endswith("." + name)]
+    guess += [d for d in difflib.get_close_matches(name, declared, n=3, cutoff=0.75)
+              if d not in guess]
+    groups = sorted({d.split(".", 1)[0] + (".*" if "." in d else "") for d in declared})
+    raise UserError(f"{name}: unknown parameter of node '{node.get_name()}' (value "
+                    f"{overrides[name].value!r}); "
+                    + (f"did you mean {' or '.join(guess)}? " if guess else "")
+                    + "allowed: " + ", ".join(groups))

@@ -59,7 +59,7 @@ from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Key, Section, find_key
 from rins_common.errors import UserError
-from rins_common.ros_params import declare_section
+from rins_common.ros_params import declare_section, reject_undeclared
 from rins_common.rotation import quat_rotate
 from rins_common.units import DEG, NS
 
@@ -132,6 +132,7 @@ class InsNode(Node):
     def _configure(self, covariance_source: CovarianceSource | None) -> None:
         values = declare_section(self, SECTION)
         site_values = declare_section(self, _site.SECTION, prefix="site")
+        reject_undeclared(self)
         self.config = InsConfig.from_dict(values, prefix="")
         self.site = _site.Site.from_dict(site_values, prefix="site")
         self.set_parameters([Parameter("use_sim_time", value=True)])

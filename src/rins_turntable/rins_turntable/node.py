@@ -42,7 +42,7 @@ from sensor_msgs.msg import JointState
 from rins_common import topics
 from rins_common.config import Key, Section, find_key
 from rins_common.errors import UserError
-from rins_common.ros_params import declare_section
+from rins_common.ros_params import declare_section, reject_undeclared
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import NS
 
@@ -91,6 +91,7 @@ class TurntableNode(Node):
     def _configure(self) -> None:
         values = declare_section(self, SECTION, prefix="turntable")
         rate = declare_section(self, RATE_SECTION)["rate_hz"]
+        reject_undeclared(self)
         rate = RATE_SECTION.items[0].validate(rate, "rate_hz")
         self.config = TurntableConfig.from_dict(values, prefix="turntable")
         self.schedule = self.config.schedule()
