@@ -10,7 +10,8 @@ Parameters (read-only, declared with descriptors and ranges from the config sect
   turntable node from the same keys, so the motion has one definition;
 * ``output_rate_hz``: rate of the truth and temperature topics (default 1 Hz).
 
-A bad value: one error line, exit status 2.
+A bad value, or a parameter the node does not declare (``imu.rate_hz`` for ``rate_hz``):
+one error line, exit status 2.
 
 Topics (QoS from :mod:`rins_common.topics`):
 
@@ -62,7 +63,7 @@ from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Key, Section, find_key
 from rins_common.errors import UserError
-from rins_common.ros_params import declare_section, reject_undeclared
+from rins_common.ros_params import declare_section, reject_undeclared, reject_undeclared
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
 from rins_turntable import config as _turntable
@@ -117,6 +118,7 @@ class ImuSimNode(Node):
         site_values = declare_section(self, _site.SECTION, prefix="site")
         tt_values = declare_section(self, _turntable.SECTION, prefix="turntable")
         out_rate = declare_section(self, OUTPUT_SECTION)["output_rate_hz"]
+        reject_undeclared(self)     # a misspelt or prefixed key is an error, not a default
         reject_undeclared(self)
         self.output_rate_hz = OUTPUT_SECTION.items[0].validate(out_rate, "output_rate_hz")
         # parameter names are the keys without "imu.": so are the error messages

@@ -213,6 +213,10 @@ def test_bad_parameters_refuse_to_start(ctx):
             Parameter("turntable.sequence", value="yuan17")])
     with pytest.raises(UserError, match=r"seed: 'x'"):
         ImuSimNode(context=ctx, parameter_overrides=[Parameter("seed", value="x")])
+    with pytest.raises(UserError, match=r"imu\.gyro\.arw_deg_rth: unknown parameter.*did you "
+                                        r"mean gyro\.arw_deg_rth"):
+        ImuSimNode(context=ctx, parameter_overrides=[
+            Parameter("imu.gyro.arw_deg_rth", value=0.001)])
 
 
 @pytest.mark.parametrize("arg,expect", [
