@@ -63,7 +63,7 @@ from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Key, Section, find_key
 from rins_common.errors import UserError
-from rins_common.ros_params import declare_section, reject_undeclared, reject_undeclared
+from rins_common.ros_params import declare_section, reject_undeclared
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
 from rins_turntable import config as _turntable
@@ -119,7 +119,6 @@ class ImuSimNode(Node):
         tt_values = declare_section(self, _turntable.SECTION, prefix="turntable")
         out_rate = declare_section(self, OUTPUT_SECTION)["output_rate_hz"]
         reject_undeclared(self)     # a misspelt or prefixed key is an error, not a default
-        reject_undeclared(self)
         self.output_rate_hz = OUTPUT_SECTION.items[0].validate(out_rate, "output_rate_hz")
         # parameter names are the keys without "imu.": so are the error messages
         self.config = ImuConfig.from_dict(imu_values, prefix="")
