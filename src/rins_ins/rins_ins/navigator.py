@@ -36,7 +36,7 @@ from rins_common.site import Site
 from rins_common.units import NS
 
 from .config import NAV_FRAME_BLOCK, InsConfig
-from .strapdown import NavOutputs, Strapdown, initial_state, output_times_ns
+from .strapdown import Strapdown, initial_state, output_times_ns
 
 #: Gimbal attitudes: an (N, 4) array of ``rot_vehicle_imu`` at the sample stamps, or a
 #: function of int64 stamps returning (M, 4) (e.g. ``Schedule.rot_vehicle_imu``).

@@ -3,15 +3,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose, assert_array_equal
+from numpy.testing import assert_allclose
 
 from rins_common import earth
-from rins_common.rotation import IDENTITY, quat_conj, quat_mul, quat_to_rotvec
+from rins_common.rotation import IDENTITY, quat_conj, quat_mul, quat_rotate, quat_to_rotvec
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
 from rins_imu_sim.truth import Truth, earth_rate_vehicle, specific_force_vehicle
 from rins_ins.config import InsConfig
-from rins_ins.navigator import Navigator, slerp, unrotate_increments, vehicle_attitude
+from rins_ins.navigator import (Navigator, gimbal_interval, slerp, unrotate_increments,
+                                 vehicle_attitude)
 from rins_turntable.schedule import yuan16
 
 SITE = Site(36.0, 127.0, 0.0)
@@ -45,9 +46,7 @@ def test_first_order_unrotation_error_is_what_the_sinc_factor_removes():
     dth, dv = Truth(SCHED, SITE).increments(t)
     q = SCHED.rot_vehicle_imu(t)
     _, dv_v = unrotate_increments(dth, dv, q[:-1], q[1:])
-    from rins_ins.navigator import gimbal_interval
-    r, q_mid = gimbal_interval(q[:-1], q[1:])
-    from rins_common.rotation import quat_rotate
+    _, q_mid = gimbal_interval(q[:-1], q[1:])
     naive = quat_rotate(q_mid, dv)
     turn_rad = 12.0 * np.pi / 180.0 * 0.01
     assert_allclose((dv_v - naive)[:, 2] / dv_v[:, 2], turn_rad ** 2 / 24.0, rtol=1e-3)

@@ -41,7 +41,7 @@ def feed(sync, t, w, f, q, om, gimbal_first=False, skip_gimbal=(), skip_imu=()):
 
 
 def cat(segments):
-    assert all(not s.reset for s in segments[1:]) or True
+    """Released samples of several segments, concatenated."""
     return (np.concatenate([s.t_ns[1:] for s in segments]),
             np.concatenate([s.dtheta_b for s in segments]),
             np.concatenate([s.rot_vehicle_imu for s in segments]),
