@@ -271,6 +271,8 @@ class InsNode(Node):
                 self.nav.reset(int(seg.t_ns[0]), seg.rot_vehicle_imu0)
                 self._consumed += 1
                 self._resolve_truth(final=True)   # the old epoch's outputs: now or never
+                self.truth.restart()
+                self._next_diag_ns = 0                # diagnostics go on in the new epoch
             if len(seg) == 0:
                 continue
             sol = self.nav.update(seg.t_ns, seg.dtheta_b, seg.dv_b, seg.rot_vehicle_imu)

@@ -388,7 +388,12 @@ class StreamSync:
         opens a reset segment.
         """
         self._flag(STATUS_CLOCK_JUMP)
-        self.counters.clock_jumps += 1
+        # one restart, one count: when /clock has already jumped back into the new epoch
+        # (it lags the old samples by more than clock_jump_s), advance() counted it
+        clock_jumped = self._now_ns is not None and self._newest_imu is not None \
+            and self._newest_imu - self._now_ns > self._jump_ns
+        if not clock_jumped:
+            self.counters.clock_jumps += 1
         self.flush()
         self._close_open()
         if not self._gimbal_new_epoch:
@@ -419,7 +424,8 @@ class TruthBuffer:
     Parameters
     ----------
     config : InsConfig
-        ``sync_timeout_s`` and ``sync_buffer_samples`` (bound per stream).
+        ``sync_timeout_s``, ``sync_buffer_samples`` (bound per stream) and
+        ``clock_jump_s`` (a truth stamp this much older than the newest: a restart).
     """
 
     def __init__(self, config: InsConfig):
@@ -428,6 +434,17 @@ class TruthBuffer:
         self._fix: dict[int, tuple[float, float, float]] = {}
         self._odom: dict[int, tuple[NDArray, NDArray]] = {}
         self._newest: int | None = None
+        self._restarted = False   # the truth streams jumped back before restart() was called
+        self._jump_ns = int(round(config.clock_jump_s * NS))
+
+    def restart(self) -> None:
+        """A clock jump back (navigation restarts): forget the old epoch's truth, unless
+        the truth streams have already restarted (their new samples are kept)."""
+        if not self._restarted:
+            self._fix.clear()
+            self._odom.clear()
+            self._newest = None
+        self._restarted = False
 
     def add_fix(self, t_ns: int, lat_rad: float, lon_rad: float, height_m: float) -> None:
         """Truth position at ``t_ns`` [rad, rad, m]."""
@@ -445,6 +462,12 @@ class TruthBuffer:
     def _put(self, d: dict, t: int, v) -> None:
         if not all(np.all(np.isfinite(x)) for x in v):
             return
+        if self._newest is not None and self._newest - t > self._jump_ns:
+            # a replay restarted: the old epoch's truth would shadow the new one
+            self._fix.clear()
+            self._odom.clear()
+            self._newest = None
+            self._restarted = True
         d[t] = v
         self.advance(t)
         while len(d) > self._max:
