@@ -437,6 +437,7 @@ def test_clock_jump_back_restarts_navigation(ctx, ros_domain):
     assert stamps == [1, 2, 3, 4, 1, 2, 3], stamps
     jumped = [i for i, e in enumerate(res.errors) if e.status & NavError.STATUS_CLOCK_JUMP]
     assert jumped == [4], [(stamp_ns(e) / NS, e.status) for e in res.errors]
+    assert res.errors[4].status == NavError.STATUS_CLOCK_JUMP, res.errors[4].status
     assert all(e.status == NavError.STATUS_OK for i, e in enumerate(res.errors) if i != 4), [
         e.status for e in res.errors]
     # counted once (not once per stream or per topic): diagnostics carry clock_jumps
@@ -451,7 +452,8 @@ def test_clock_jump_back_restarts_navigation(ctx, ros_domain):
     for e in res.errors[4:]:
         r = ref[stamp_ns(e)][-1]
         assert_allclose([e.lat_error_m, e.lon_error_m], [r["lat_error_m"], r["lon_error_m"]],
-                        rtol=1e-9, atol=1e-9)
+                        rtol=1e-9, atol=1e-9, err_msg=str([(stamp_ns(x) / NS, x.status)
+                                                           for x in res.errors]))
     # and it has truth again (the truth buffer of the old epoch must not hide it)
     assert not any(e.status & NavError.STATUS_NO_TRUTH for e in res.errors)
 

@@ -273,6 +273,7 @@ class InsNode(Node):
                 self._resolve_truth(final=True)   # the old epoch's outputs: now or never
                 self.truth.restart()
                 self._next_diag_ns = 0                # diagnostics go on in the new epoch
+                self._last_out_ns = int(seg.t_ns[0])  # prune truth of the new epoch only
             if len(seg) == 0:
                 continue
             sol = self.nav.update(seg.t_ns, seg.dtheta_b, seg.dv_b, seg.rot_vehicle_imu)
