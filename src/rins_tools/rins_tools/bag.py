@@ -357,6 +357,14 @@ class Bag:
                                               or "no topics"))
 
     @property
+    def custom_data(self) -> dict[str, str]:
+        """``custom_data`` of metadata.yaml (the recorder stores ``rins.*`` entries)."""
+        try:
+            return dict(self._reader.storage.metadata.custom or {})
+        except AttributeError:
+            return {}
+
+    @property
     def start_ns(self) -> int:
         return int(self._reader.start_time) if self._reader.message_count else 0
 

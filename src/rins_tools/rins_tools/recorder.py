@@ -143,10 +143,13 @@ class Recorder:
                 self.messages += 1
                 self.last_rx_wall = time.monotonic()
                 self.imu_count += 1
+                step = t_ns - self.imu_newest_ns if self.imu_newest_ns >= 0 else t_ns
                 if t_ns > self.imu_newest_ns:
                     self.imu_newest_ns = t_ns
                 self.since_ack += 1
-                if self.since_ack >= T.ACK_EVERY_SAMPLES:
+                # every ACK_EVERY_SAMPLES samples, and as soon as the newest sample the
+                # clock released is in (the next one would lie beyond the clock)
+                if self.since_ack >= T.ACK_EVERY_SAMPLES or t_ns + step > self.clock_ns:
                     self.ack()
             return on_imu
         if topic == T.CLOCK:

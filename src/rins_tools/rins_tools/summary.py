@@ -124,7 +124,7 @@ def _final_peak(values: NDArray, absolute: bool) -> dict[str, float | None]:
 
 
 def summarize(errors: ErrorSeries, *, scenario: str, mode: str, duration_s: float,
-              imu_rate_hz: float, wall_s: float | None, lost_samples: int,
+              imu_rate_hz: float | None, wall_s: float | None, lost_samples: int,
               samples: Mapping[str, int] | None = None,
               extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The contract's summary of a run.
@@ -137,8 +137,8 @@ def summarize(errors: ErrorSeries, *, scenario: str, mode: str, duration_s: floa
         Scenario name; ``run``, ``batch``, ``replay`` or ``report``.
     duration_s : float
         Simulated seconds the run covered [s].
-    imu_rate_hz : float
-        IMU sample rate [Hz].
+    imu_rate_hz : float or None
+        IMU sample rate [Hz] (None when unknown, e.g. a bag without IMU data).
     wall_s : float or None
         Wall-clock seconds of the run (None when unknown, e.g. a bag without it).
     lost_samples : int
@@ -167,7 +167,7 @@ def summarize(errors: ErrorSeries, *, scenario: str, mode: str, duration_s: floa
         "scenario": scenario,
         "mode": mode,
         "duration_s": float(duration_s),
-        "imu_rate_hz": float(imu_rate_hz),
+        "imu_rate_hz": _num(imu_rate_hz),
         "samples": {"imu": counts["imu"], "gimbal": counts["gimbal"], "fix": counts["fix"]},
         "lost_samples": int(lost_samples),
         "lat_error_m": _final_peak(lat, absolute=True),

@@ -1,0 +1,20 @@
+"""``./rins report BAG [--out DIR] [--json FILE]``: the summary and plots of a bag."""
+from __future__ import annotations
+
+import argparse
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from ..report import report
+    from ..summary import check_json_target, format_summary, write_json
+
+    check_json_target(getattr(args, "json", None))
+    summary, files, wall_s = report(args.bag, args.out)
+    if getattr(args, "json", None):
+        write_json(summary, args.json)
+    print(format_summary(summary))
+    out = files[0].parent if files else args.out
+    print(f"report: {len(files)} plots in {out} ({wall_s:.1f} s)")
+    for f in files:
+        print(f"  {f}")
+    return 0

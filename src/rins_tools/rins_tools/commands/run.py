@@ -1,0 +1,32 @@
+"""``./rins run``: the scenario through the ROS node graph in simulated time, recorded.
+
+See :mod:`rins_tools.orchestrator` for the process model and the flow control, and
+docs/orchestrator.md for the options, the bag layout and the exit statuses.
+"""
+from __future__ import annotations
+
+import argparse
+
+from rins_common.timing import sample_index, sample_times_ns
+from rins_common.units import NS
+
+#: ``--speed`` of ``./rins run`` when not given: as fast as the graph goes.
+DEFAULT_SPEED = None
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .. import orchestrator as O
+    from ..scenario import load_scenario
+    from ..summary import check_json_target
+
+    scn = load_scenario(args.scenario, args.overrides, args.duration)
+    speed = O.parse_speed(args.speed, DEFAULT_SPEED)
+    check_json_target(args.json)
+    bag_dir = None if args.no_record else O.resolve_bag_dir(args.bag, scn.name)
+    end_ns = int(round(scn.duration_s * NS))
+    n_imu = sample_index(scn.imu.rate_hz, end_ns)
+    last_imu_ns = int(sample_times_ns(scn.imu.rate_hz, n_imu, n_imu + 1)[0]) if n_imu else 0
+    session = O.Session(mode="run", scenario=scn, end_ns=end_ns, last_imu_ns=last_imu_ns,
+                        n_imu=n_imu, speed=speed, bag_dir=bag_dir, json_path=args.json,
+                        roles=(O.TURNTABLE, O.IMU, O.INS))
+    return O.execute(session)
