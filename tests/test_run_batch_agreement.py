@@ -51,3 +51,12 @@ def test_run_and_batch_agree(tmp_path, ros_domain):
     np.testing.assert_array_equal(series["run"][:, 0], series["batch"][:, 0])
     np.testing.assert_allclose(series["run"][:, 1:], series["batch"][:, 1:], rtol=1e-9,
                                atol=1e-6)
+    # the fix covariance comes from the scenario's sensor specification in both paths
+    covs = {}
+    for name in ("run", "batch"):
+        with Bag(tmp_path / name) as bag:
+            fixes = [m for _, _, m in bag.messages(["/rins/ins/fix"])]
+        assert all(f.position_covariance_type != 0 for f in fixes), name   # not UNKNOWN
+        covs[name] = np.array([f.position_covariance for f in fixes])
+    assert covs["run"][-1, 0] > covs["run"][0, 0] > 0     # east variance grows with ARW/VRW
+    np.testing.assert_allclose(covs["run"], covs["batch"], rtol=1e-12, atol=0)

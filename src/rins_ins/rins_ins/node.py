@@ -42,6 +42,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -54,6 +55,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rins_msgs.msg import FlowAck, GimbalState, NavError
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix
+from std_msgs.msg import String
 
 from rins_common import site as _site
 from rins_common import topics
@@ -64,6 +66,7 @@ from rins_common.rotation import quat_rotate
 from rins_common.units import DEG, NS
 
 from . import outputs
+from .analytic import CovarianceTracker
 from .config import SECTION, InsConfig
 from .navigator import Navigator, NavSolution
 from .sync import StreamSync, TruthBuffer
@@ -84,6 +87,9 @@ CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPo
                        depth=100)
 ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                      depth=1000)
+LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, depth=1,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: A covariance source: ``f(t_ns) -> (cov_enu_m2 (3, 3), COVARIANCE_TYPE_*)`` or None.
 CovarianceSource = Callable[[int], "tuple[np.ndarray, int] | None"]
@@ -137,6 +143,11 @@ class InsNode(Node):
         self.site = _site.Site.from_dict(site_values, prefix="site")
         self.set_parameters([Parameter("use_sim_time", value=True)])
         self.covariance_source = covariance_source
+        if covariance_source is None:
+            # The fix covariance comes from the sensor specification in the scenario
+            # (its 1-sigma keys and noise), never from the drawn constants: an INS knows
+            # the distribution of its sensor errors, not their values.
+            self.create_subscription(String, topics.SCENARIO, self._on_scenario, LATCHED_QOS)
         self.sync = StreamSync(self.config)
         self.truth = TruthBuffer(self.config)
         self.nav = Navigator(self.site, self.config)
@@ -355,6 +366,23 @@ class InsNode(Node):
             ds.values = [KeyValue(key=v["key"], value=v["value"]) for v in s["values"]]
             arr.status.append(ds)
         self._diag_pub.publish(arr)
+
+
+
+    def _on_scenario(self, msg: String) -> None:
+        """Build the covariance source from the latched ``/rins/scenario`` YAML."""
+        if self.covariance_source is not None:
+            return
+        try:
+            data = yaml.safe_load(msg.data) or {}
+            tracker = CovarianceTracker.from_sections(
+                data.get("site"), data.get("turntable"), data.get("imu"), self.config.vertical)
+        except (UserError, yaml.YAMLError, ValueError, TypeError, AttributeError) as exc:
+            self.get_logger().warning(f"/rins/scenario gives no fix covariance: {exc}")
+            return
+        if tracker.enabled:
+            self.covariance_source = tracker
+            self.get_logger().info("fix covariance from the scenario's sensor specification")
 
 
 def _after(sol: NavSolution, n: int) -> int:

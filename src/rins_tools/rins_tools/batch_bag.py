@@ -15,6 +15,7 @@ import numpy as np
 from rins_common import topics as T
 from rins_imu_sim.truth import truth_state
 from rins_ins import outputs as O
+from rins_ins.analytic import CovarianceTracker
 from rins_turntable.schedule import GimbalSample
 
 from .bag import BagWriter, typestore
@@ -90,6 +91,9 @@ class OutputBag:
         self.scenario = scenario
         self.writer = BagWriter(path)
         self.site = scenario.site
+        # the INS node's covariance source, built the same way from the same scenario
+        tracker = CovarianceTracker.from_scenario(scenario)
+        self.covariance = tracker if tracker.enabled else None
         self.writer.write_msg(T.SCENARIO, 0, build_message(
             "std_msgs/msg/String", {"data": scenario.to_yaml()}))
         self.writer.write_msg(T.IMU_ERROR_MODEL, 0, build_message(
@@ -112,8 +116,9 @@ class OutputBag:
             row = {k: err.fields[k][i] for k in _ERROR_KEYS}
             w.write_msg(T.INS_ERROR, t, build_message(
                 "rins_msgs/msg/NavError", O.nav_error_fields(t, row, 0, counters)))
+            cov = self.covariance(t) if self.covariance is not None else None
             w.write_msg(T.INS_FIX, t, build_message("sensor_msgs/msg/NavSatFix", O.fix_fields(
-                t, sol.lat_rad[i], sol.lon_rad[i], sol.height_m[i])))
+                t, sol.lat_rad[i], sol.lon_rad[i], sol.height_m[i], *(cov or ()))))
             w.write_msg(T.INS_ODOM, t, build_message("nav_msgs/msg/Odometry", O.odom_fields(
                 t, enu[i], sol.vel_n[i], sol.rot_n_vehicle[i], w_nv[i])))
             w.write_msg(T.INS_IMU, t, build_message("sensor_msgs/msg/Imu", O.imu_fields(
