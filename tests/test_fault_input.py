@@ -437,3 +437,16 @@ def test_node_refuses_bad_parameter(ros_domain, node, param, fragments):
     assert len(errors) == 1, out
     for fragment in fragments:
         assert fragment in errors[0], f"{fragment!r} not in {errors[0]!r}"
+
+
+def test_replay_bag_exists(bags, tmp_path):
+    needs_command("replay")
+    proc = run_cli([*CLI, "replay", bags["good"], "--bag", tmp_path])
+    assert_refused(proc, "--bag", str(tmp_path), "exists")
+
+
+def test_replay_json_into_missing_directory(bags, tmp_path):
+    needs_command("replay")
+    target = tmp_path / "missing" / "s.json"
+    proc = run_cli([*CLI, "replay", bags["good"], "--json", target])
+    assert_refused(proc, "--json", str(target.parent), "does not exist")
