@@ -439,14 +439,34 @@ def test_node_refuses_bad_parameter(ros_domain, node, param, fragments):
         assert fragment in errors[0], f"{fragment!r} not in {errors[0]!r}"
 
 
-def test_replay_bag_exists(bags, tmp_path):
+@pytest.fixture(scope="module")
+def run_bag(tmp_path_factory) -> Path:
+    """A short bag recorded by ``./rins run`` (IMU and gimbal data: replayable)."""
     needs_command("replay")
-    proc = run_cli([*CLI, "replay", bags["good"], "--bag", tmp_path])
+    bag = tmp_path_factory.mktemp("run") / "bag"
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    proc = run_cli([*CLI, "run", "--duration", "3s", "--set", "imu.rate_hz=20", "--bag", bag],
+                   env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return bag
+
+
+def test_replay_bag_exists(run_bag, tmp_path):
+    proc = run_cli([*CLI, "replay", run_bag, "--bag", tmp_path])
     assert_refused(proc, "--bag", str(tmp_path), "exists")
 
 
-def test_replay_json_into_missing_directory(bags, tmp_path):
-    needs_command("replay")
+def test_replay_json_into_missing_directory(run_bag, tmp_path):
     target = tmp_path / "missing" / "s.json"
-    proc = run_cli([*CLI, "replay", bags["good"], "--json", target])
+    proc = run_cli([*CLI, "replay", run_bag, "--json", target])
     assert_refused(proc, "--json", str(target.parent), "does not exist")
+
+
+def test_replay_non_ins_key_of_a_run_bag(run_bag):
+    proc = run_cli([*CLI, "replay", run_bag, "--set", "imu.gyro.bias_deg_h=[1,0,0]"])
+    assert_refused(proc, "imu.gyro.bias_deg_h", "ins.")
+
+
+def test_replay_bad_ins_value(run_bag):
+    proc = run_cli([*CLI, "replay", run_bag, "--set", "ins.output_rate_hz=0"])
+    assert_refused(proc, "ins.output_rate_hz", "0", "out of range")
