@@ -373,10 +373,12 @@ class Bag:
         return int(self._reader.end_time) - 1 if self._reader.message_count else 0
 
     # -- messages
-    def messages(self, topics: Iterable[str] | None = None, raw: bool = False
-                 ) -> Iterator[tuple[str, int, Any]]:
+    def messages(self, topics: Iterable[str] | None = None, raw: bool = False,
+                 start_ns: int | None = None) -> Iterator[tuple[str, int, Any]]:
         """Yield ``(topic, t_ns, message)`` in time order, decoded (rosbags objects)
-        unless ``raw``, for ``topics`` (default all; absent topics are skipped)."""
+        unless ``raw``, for ``topics`` (default all; absent topics are skipped), from
+        ``start_ns`` on. One iteration at a time per bag (the reader has one file
+        position)."""
         conns = (list(self._conns.values()) if topics is None
                  else [self._conns[t] for t in topics if t in self._conns])
         if not conns:
@@ -384,7 +386,7 @@ class Bag:
         store = typestore()
         read = dict.fromkeys((c.topic for c in conns), 0)
         try:
-            for conn, t_ns, data in self._reader.messages(connections=conns):
+            for conn, t_ns, data in self._reader.messages(connections=conns, start=start_ns):
                 read[conn.topic] += 1
                 if raw:
                     yield conn.topic, t_ns, data
@@ -397,7 +399,8 @@ class Bag:
                             f"({_reason(exc)})") from None
         # A damaged chunk without a checksum can end early without an error (rosbags
         # skips what it cannot parse): the metadata's counts tell. Never lose silently.
-        short = [(t, n, self.count(t)) for t, n in read.items() if n < self.count(t)]
+        short = [(t, n, self.count(t)) for t, n in read.items()
+                 if start_ns is None and n < self.count(t)]
         if short:
             raise UserError(f"bag {str(self.path)!r} is corrupted: only "
                             + ", ".join(f"{n} of {m} {t}" for t, n, m in short)
@@ -419,6 +422,19 @@ class Bag:
                 except Exception as exc:  # noqa: BLE001
                     raise UserError(f"bag {str(self.path)!r} is corrupted: a {topic} "
                                     f"message does not decode ({_reason(exc)})") from None
+
+    def last_stamp(self, topic: str) -> int | None:
+        """Largest stamp [ns] of ``topic`` (reads only the end of the bag when it can)."""
+        if not self.count(topic):
+            return None
+        last = None
+        for span in (10 * 1_000_000_000, None):  # the last 10 s of the bag, else all of it
+            start = None if span is None else max(0, self.end_ns - span)
+            for _t, t_ns, _d in self.messages([topic], raw=True, start_ns=start):
+                last = t_ns if last is None else max(last, t_ns)
+            if last is not None:
+                return int(last)
+        return None
 
     def first(self, topic: str) -> Any | None:
         """The first decoded message of ``topic``, or None."""
