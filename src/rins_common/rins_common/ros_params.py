@@ -105,3 +105,59 @@ def reject_undeclared(node: Node) -> None:
                     f"{overrides[name].value!r}); "
                     + (f"did you mean {' or '.join(guess)}? " if guess else "")
                     + "allowed: " + ", ".join(groups))
+
+
+def param_error_line(exc: Exception, schema: Section) -> str:
+    """One line naming the parameter, the value and what is allowed, from rclpy's
+    range-check exception (``ParameterException``) of a node whose keys are ``schema``."""
+    from .config import find_key
+    from .errors import UserError
+
+    text = " ".join(str(exc).split())
+    name = text.rsplit(": ", 1)[-1]
+    key = None
+    for candidate in (name, name.rsplit(".", 1)[0]):   # misalignment terms: ...arcsec.xz
+        try:
+            key = find_key(schema, candidate)
+            break
+        except UserError:
+            continue
+    if isinstance(key, Key):
+        value = text.split("(", 1)[-1].split(")", 1)[0]
+        return f"{name}: {value} is out of range; expected {key.allowed()}"
+    return f"bad parameter: {text}"
+
+
+def run_node(make_node, name: str, schema: Section, args: list[str] | None = None) -> int:
+    """The Jazzy main loop of a rins node: 0 after a clean shutdown, 2 on a bad parameter.
+
+    ``make_node()`` builds the node (after ``rclpy.init``); a :class:`UserError` or an
+    rclpy ``ParameterException`` while building it is logged as ONE line (no traceback)
+    and the process exits 2, so a node started by hand with a bad value refuses to start.
+    """
+    import rclpy
+    from rclpy.exceptions import ParameterException
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.logging import get_logger
+
+    from .errors import UserError
+
+    rclpy.init(args=args)
+    status = 0
+    node = None
+    try:
+        node = make_node()
+        rclpy.spin(node)
+    except UserError as exc:
+        get_logger(name).error(str(exc))
+        status = 2
+    except ParameterException as exc:
+        get_logger(name).error(param_error_line(exc, schema))
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -49,9 +49,6 @@ import rclpy
 from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -61,9 +58,8 @@ from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, Temperature
 
 from rins_common import site as _site
 from rins_common import topics
-from rins_common.config import Key, Section, find_key
-from rins_common.errors import UserError
-from rins_common.ros_params import declare_section, reject_undeclared
+from rins_common.config import Key, Section
+from rins_common.ros_params import declare_section, reject_undeclared, run_node
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
 from rins_turntable import config as _turntable
@@ -259,47 +255,9 @@ class ImuSimNode(Node):
             self._temp_pub.publish(temp)
 
 
-def _param_error_line(exc: ParameterException) -> str:
-    """One line naming the parameter, the value and what is allowed (rclpy's range check)."""
-    text = " ".join(str(exc).split())
-    name = text.rsplit(": ", 1)[-1]
-    schema = Section("", SECTION.items + (_site.SECTION, _turntable.SECTION)
-                     + OUTPUT_SECTION.items)
-    try:
-        key = find_key(schema, name)
-    except UserError:
-        # misalignment parameters are one per term: gyro.misalignment_arcsec.xz
-        try:
-            key = find_key(schema, name.rsplit(".", 1)[0])
-        except UserError:
-            return f"bad parameter: {text}"
-    if isinstance(key, Key):
-        value = text.split("(", 1)[-1].split(")", 1)[0]
-        return f"{name}: {value} is out of range; expected {key.allowed()}"
-    return f"bad parameter: {text}"
-
-
 def main(args: list[str] | None = None) -> int:
     """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback)."""
-    rclpy.init(args=args)
-    status = 0
-    node = None
-    try:
-        node = ImuSimNode()
-        rclpy.spin(node)
-    except UserError as exc:
-        get_logger(NODE_NAME).error(str(exc))
-        status = 2
-    except ParameterException as exc:
-        get_logger(NODE_NAME).error(_param_error_line(exc))
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node(ImuSimNode, NODE_NAME, Section("", SECTION.items + (_site.SECTION, _turntable.SECTION) + OUTPUT_SECTION.items), args)
 
 
 if __name__ == "__main__":

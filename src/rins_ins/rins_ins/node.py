@@ -46,9 +46,6 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -59,9 +56,9 @@ from std_msgs.msg import String
 
 from rins_common import site as _site
 from rins_common import topics
-from rins_common.config import Key, Section, find_key
+from rins_common.config import Key, Section
 from rins_common.errors import UserError
-from rins_common.ros_params import declare_section, reject_undeclared
+from rins_common.ros_params import declare_section, reject_undeclared, run_node
 from rins_common.rotation import quat_rotate
 from rins_common.units import DEG, NS
 
@@ -390,41 +387,9 @@ def _after(sol: NavSolution, n: int) -> int:
     return int(sol.sample[-1]) + 1 if len(sol) else 0
 
 
-def _param_error_line(exc: ParameterException) -> str:
-    """One line naming the parameter, the value and what is allowed (rclpy's range check)."""
-    text = " ".join(str(exc).split())
-    name = text.rsplit(": ", 1)[-1]
-    try:
-        key = find_key(Section("", SECTION.items + (_site.SECTION,)), name)
-    except UserError:
-        return f"bad parameter: {text}"
-    if isinstance(key, Key):
-        value = text.split("(", 1)[-1].split(")", 1)[0]
-        return f"{name}: {value} is out of range; expected {key.allowed()}"
-    return f"bad parameter: {text}"
-
-
 def main(args: list[str] | None = None) -> int:
     """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback)."""
-    rclpy.init(args=args)
-    status = 0
-    node = None
-    try:
-        node = InsNode()
-        rclpy.spin(node)
-    except UserError as exc:
-        get_logger(NODE_NAME).error(str(exc))
-        status = 2
-    except ParameterException as exc:
-        get_logger(NODE_NAME).error(_param_error_line(exc))
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node(InsNode, NODE_NAME, Section("", SECTION.items + (_site.SECTION,)), args)
 
 
 if __name__ == "__main__":

@@ -29,9 +29,6 @@ import sys
 import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -40,9 +37,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from rins_common import topics
-from rins_common.config import Key, Section, find_key
-from rins_common.errors import UserError
-from rins_common.ros_params import declare_section, reject_undeclared
+from rins_common.config import Key, Section
+from rins_common.ros_params import declare_section, reject_undeclared, run_node
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import NS
 
@@ -177,41 +173,9 @@ class TurntableNode(Node):
         self._published += len(cols[0])
 
 
-def _param_error_line(exc: ParameterException) -> str:
-    """One line naming the parameter, the value and what is allowed (rclpy's range check)."""
-    text = " ".join(str(exc).split())
-    name = text.rsplit(": ", 1)[-1]
-    try:
-        key = find_key(Section("", (SECTION,) + RATE_SECTION.items), name)
-    except UserError:
-        return f"bad parameter: {text}"
-    if isinstance(key, Key):
-        value = text.split("(", 1)[-1].split(")", 1)[0]
-        return f"{name}: {value} is out of range; expected {key.allowed()}"
-    return f"bad parameter: {text}"
-
-
 def main(args: list[str] | None = None) -> int:
     """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback)."""
-    rclpy.init(args=args)
-    status = 0
-    node = None
-    try:
-        node = TurntableNode()
-        rclpy.spin(node)
-    except UserError as exc:
-        get_logger(NODE_NAME).error(str(exc))
-        status = 2
-    except ParameterException as exc:
-        get_logger(NODE_NAME).error(_param_error_line(exc))
-        status = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+    return run_node(TurntableNode, NODE_NAME, Section("", (SECTION,) + RATE_SECTION.items), args)
 
 
 if __name__ == "__main__":
