@@ -12,7 +12,7 @@ import pathlib
 
 import pytest
 
-from rins_tools.testing import RosDomain, ros_domain  # noqa: F401  (fixture re-export)
+from rins_tools.testing import RosDomain, ros_context, ros_domain  # noqa: F401  (fixtures)
 
 REPO_ROOT = pathlib.Path(os.environ.get("RINS_ROOT", pathlib.Path(__file__).resolve().parents[1]))
 

@@ -45,7 +45,6 @@ pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa
 from rins_msgs.msg import FlowAck, GimbalState, NavError  # noqa: E402
@@ -276,18 +275,9 @@ class Result:
 
 
 @pytest.fixture
-def ctx(ros_domain, monkeypatch):
-    """A private rclpy Context on the test's private, localhost-only domain."""
-    for k, v in ros_domain.env.items():
-        if k.startswith("ROS_"):
-            monkeypatch.setenv(k, v)
-    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    context = Context()
-    rclpy.init(context=context, domain_id=ros_domain.domain_id)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
+def ctx(ros_context):
+    """A private rclpy Context on a private, localhost-only domain."""
+    return ros_context
 
 
 def feed_ins(ctx, ros_domain, msgs: list[Msg]) -> Result:

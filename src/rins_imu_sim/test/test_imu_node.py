@@ -15,7 +15,6 @@ rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.context import Context  # noqa: E402
 from rclpy.exceptions import ParameterException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -32,7 +31,7 @@ from rins_imu_sim.config import ImuConfig  # noqa: E402
 from rins_imu_sim.model import ImuModel, temperature_degc  # noqa: E402
 from rins_imu_sim.node import ACK_QOS, CLOCK_QOS, LATCHED_QOS, SAMPLE_QOS, ImuSimNode  # noqa: E402
 from rins_imu_sim.truth import Truth  # noqa: E402
-from rins_tools.testing import ros_domain  # noqa: E402,F401  (fixture)
+from rins_tools.testing import ros_domain, ros_context  # noqa: E402,F401  (fixture)
 from rins_turntable.schedule import yuan16  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -51,18 +50,9 @@ SITE = Site(-33.9, 18.4, 30.0)
 
 
 @pytest.fixture
-def ctx(ros_domain, monkeypatch):
+def ctx(ros_context):
     """A private rclpy Context on a private, localhost-only domain."""
-    for k, v in ros_domain.env.items():
-        if k.startswith("ROS_"):
-            monkeypatch.setenv(k, v)
-    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    context = Context()
-    rclpy.init(context=context, domain_id=ros_domain.domain_id)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
+    return ros_context
 
 
 class Probe:

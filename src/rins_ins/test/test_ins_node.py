@@ -16,7 +16,6 @@ pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.context import Context  # noqa: E402
 from rclpy.exceptions import ParameterException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -34,7 +33,7 @@ from rins_ins import outputs  # noqa: E402
 from rins_ins.config import InsConfig  # noqa: E402
 from rins_ins.navigator import Navigator  # noqa: E402
 from rins_ins.node import ACK_QOS, CLOCK_QOS, SAMPLE_QOS, InsNode  # noqa: E402
-from rins_tools.testing import ros_domain  # noqa: E402,F401  (fixture)
+from rins_tools.testing import ros_domain, ros_context  # noqa: E402,F401  (fixture)
 from rins_turntable.schedule import yuan16  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -45,18 +44,9 @@ SITE = Site(36.0, 127.0, 0.0)
 
 
 @pytest.fixture
-def ctx(ros_domain, monkeypatch):
+def ctx(ros_context):
     """A private rclpy Context on a private, localhost-only domain."""
-    for k, v in ros_domain.env.items():
-        if k.startswith("ROS_"):
-            monkeypatch.setenv(k, v)
-    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    context = Context()
-    rclpy.init(context=context, domain_id=ros_domain.domain_id)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
+    return ros_context
 
 
 def stamp_ns(msg) -> int:

@@ -28,3 +28,22 @@ def ros_domain() -> Iterator[RosDomain]:
         yield RosDomain(domain_id=domain_id, env=domain_env(domain_id))
     finally:
         release_domain(handle)
+
+
+@pytest.fixture
+def ros_context(ros_domain, monkeypatch):
+    """A private rclpy ``Context`` on a private, localhost-only domain, for node tests
+    in the test process itself (``rclpy.create_node(..., context=ros_context)``)."""
+    import rclpy
+    from rclpy.context import Context
+
+    for k, v in ros_domain.env.items():
+        if k.startswith("ROS_"):
+            monkeypatch.setenv(k, v)
+    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
+    context = Context()
+    rclpy.init(context=context, domain_id=ros_domain.domain_id)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -13,7 +13,6 @@ from numpy.testing import assert_array_equal
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from rclpy.context import Context  # noqa: E402
 from rclpy.exceptions import ParameterException  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -24,7 +23,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from rins_common import topics  # noqa: E402
 from rins_common.errors import UserError  # noqa: E402
 from rins_common.units import NS  # noqa: E402
-from rins_tools.testing import ros_domain  # noqa: E402,F401  (fixture)
+from rins_tools.testing import ros_domain, ros_context  # noqa: E402,F401  (fixture)
 from rins_turntable.node import ACK_QOS, CLOCK_QOS, SAMPLE_QOS, TurntableNode  # noqa: E402
 from rins_turntable.schedule import yuan16  # noqa: E402
 
@@ -34,18 +33,9 @@ RATE_HZ = 20.0
 
 
 @pytest.fixture
-def ctx(ros_domain, monkeypatch):
+def ctx(ros_context):
     """A private rclpy Context on a private, localhost-only domain."""
-    for k, v in ros_domain.env.items():
-        if k.startswith("ROS_"):
-            monkeypatch.setenv(k, v)
-    monkeypatch.delenv("ROS_LOCALHOST_ONLY", raising=False)
-    context = Context()
-    rclpy.init(context=context, domain_id=ros_domain.domain_id)
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
+    return ros_context
 
 
 class Probe:
