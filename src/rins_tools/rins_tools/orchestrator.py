@@ -291,7 +291,8 @@ class FlowControl:
     # -- clock
     def start(self, wall: float) -> None:
         self.w0 = wall
-        self.last_progress_wall = wall
+        self.last_progress_wall = self.last_ack_wall = wall
+        self.last_poke_wall = wall
 
     def slowest(self) -> tuple[str, int]:
         """(name, stamp) of the consumer furthest behind."""
