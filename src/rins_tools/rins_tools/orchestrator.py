@@ -68,6 +68,8 @@ POLL_S = 0.1
 #: acks only every ACK_EVERY_SAMPLES samples would otherwise never report a window
 #: smaller than that (a low IMU rate).
 POKE_S = 0.003
+#: Longest gap between two re-sent clocks while nothing answers [s].
+POKE_MAX_S = 0.25
 #: On an interrupt: wall seconds to let the consumers take what was released.
 INTERRUPT_DRAIN_S = 3.0
 #: Wall seconds a node gets to exit after SIGINT (then SIGTERM, then SIGKILL).
@@ -183,14 +185,17 @@ class Child:
         except subprocess.TimeoutExpired:
             return False
 
-    def stop(self, timeout: float = STOP_TIMEOUT_S) -> int | None:
-        """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
+    def stop(self, timeout: float = STOP_TIMEOUT_S, interrupted: bool = False) -> int | None:
+        """SIGINT (unless ``interrupted``: sent already), then SIGTERM, then SIGKILL;
+        returns the exit code. One signal at a time: a second SIGINT would interrupt the
+        node's own clean shutdown."""
         self.expected_exit = True
-        for sig, wait_s in ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0),
-                            (signal.SIGKILL, 2.0)):
+        steps = ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0))
+        for i, (sig, wait_s) in enumerate(steps):
             if self.proc.poll() is not None:
                 break
-            self.send(sig)
+            if not (i == 0 and interrupted):
+                self.send(sig)
             if self.wait(wait_s):
                 break
         # whatever the node may have left in its group goes too
@@ -258,6 +263,7 @@ class FlowControl:
         self.last_ack_wall = self.last_progress_wall
         self.last_poke_wall = 0.0
         self.pokes = 0
+        self.pokes_since_ack = 0
 
     # -- acks
     def on_ack(self, node: str, stamp_ns: int, count: int, wall: float) -> None:
@@ -338,11 +344,16 @@ class FlowControl:
         (window full or end reached)."""
         if self.clock_ns < 0 or self.caught_up(self.released_last_imu_ns()):
             return False
-        if wall - max(self.last_ack_wall, self.last_poke_wall) < POKE_S:
+        # back off while nothing answers (a node busy compiling, a loaded machine):
+        # POKE_S, 2 POKE_S, 4 POKE_S, ... up to 0.25 s; the next ack resets it
+        unanswered = self.pokes_since_ack if self.last_poke_wall > self.last_ack_wall else 0
+        wait = min(POKE_MAX_S, POKE_S * (2 ** min(unanswered, 16)))
+        if wall - max(self.last_ack_wall, self.last_poke_wall) < wait:
             return False
         blocked = self.clock_ns >= self.end_ns or self.limit_ns() <= self.clock_ns or (
             self.speed is None and self.limit_ns() - self.clock_ns < self.min_step_ns)
         if blocked:
+            self.pokes_since_ack = unanswered + 1
             self.last_poke_wall = wall
             self.pokes += 1
         return blocked
@@ -471,6 +482,8 @@ class Graph:
         self.cwd = cwd
         self.children: list[Child] = []
         self.outcome = Outcome()
+        #: RINS_TRACE_FLOW=1: every ack and clock step on stderr (diagnosing a graph).
+        self._trace = os.environ.get("RINS_TRACE_FLOW", "") not in ("", "0")
         self._radial_nmi: float | None = None
 
     # -- helpers
@@ -555,6 +568,9 @@ class Graph:
         return node, executor
 
     def _on_ack(self, msg: Any) -> None:
+        if self._trace:
+            print(f"rins: flow: ack {msg.node} stamp {int(msg.stamp_ns)} count {int(msg.count)} "
+                  f"(clock {self.flow.clock_ns})", file=sys.stderr, flush=True)
         self.flow.on_ack(msg.node, int(msg.stamp_ns), int(msg.count), time.monotonic())
 
     def _on_error(self, m: Any) -> None:
@@ -564,6 +580,8 @@ class Graph:
         self._radial_nmi = m.radial_error_nmi
 
     def _publish_clock(self, clock_ns: int) -> None:
+        if self._trace:
+            print(f"rins: flow: clock {int(clock_ns)}", file=sys.stderr, flush=True)
         msg = self._Clock()
         msg.clock.sec, msg.clock.nanosec = divmod(int(clock_ns), NS)
         self.clock_pub.publish(msg)
@@ -703,7 +721,7 @@ class Graph:
             c.expected_exit = True
             c.send(signal.SIGINT)
         for c in first:
-            c.stop(STOP_TIMEOUT_S)
+            c.stop(STOP_TIMEOUT_S, interrupted=True)
         for c in order:
             if c.spec is RECORDER:
                 c.stop(RECORDER_STOP_TIMEOUT_S)
