@@ -10,11 +10,9 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import textwrap
-import time
 from collections import Counter
 
 import pytest
