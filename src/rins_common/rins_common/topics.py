@@ -45,6 +45,6 @@ JOINT_INNER = "rins_inner"
 #: Reliable KEEP_LAST depth for sample topics: far deeper than the flow window.
 SAMPLE_QUEUE_DEPTH = 5000
 #: Largest simulated time [s] the clock may run ahead of the slowest consumer.
-FLOW_WINDOW_S = 0.5
+FLOW_WINDOW_S = 2.0
 #: Consumers acknowledge at least every this many IMU samples.
 ACK_EVERY_SAMPLES = 10

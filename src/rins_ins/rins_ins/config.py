@@ -38,7 +38,7 @@ SECTION = Section("ins", (
         "[m/s]", kind="vec3", lo=-1000.0, hi=1000.0),
     Key("initial_position_error_m", (0.0, 0.0, 0.0), "initial position error (E, N, U) [m]; "
         "U has no effect with vertical: hold", kind="vec3", lo=-1e5, hi=1e5),
-    Key("sync_timeout_s", 0.2, "longest wait, in simulated time, for the gimbal sample with an "
+    Key("sync_timeout_s", 1.5, "longest wait, in simulated time, for the gimbal sample with an "
         "IMU sample's stamp (or for truth) before going on without it and flagging it; below "
         f"the {FLOW_WINDOW_S:g} s flow window so a dead partner cannot stall the graph [s]",
         lo=0.0, lo_open=True, hi=FLOW_WINDOW_S, hi_open=True),
@@ -48,9 +48,10 @@ SECTION = Section("ins", (
     Key("gap_threshold_periods", 1.5, "an IMU stamp step longer than this many nominal IMU "
         "periods (the shortest step seen) is a gap: flagged, counted and bridged [count]",
         lo=1.0, lo_open=True, hi=1000.0),
-    Key("clock_jump_s", 1.0, "an IMU stamp older than the newest consumed one by more than "
+    Key("clock_jump_s", 2.5, "an IMU stamp older than the newest consumed one by more than "
         "this is a clock jump back (the INS restarts from its initial state at the new time); "
-        "less is a stray backwards sample (dropped) [s]", lo=0.0, lo_open=True, hi=1e6),
+        "less is a stray backwards sample (dropped); keep it above the flow window, which "
+        "one stream may lead the other by [s]", lo=0.0, lo_open=True, hi=1e6),
 ), doc="Strapdown navigation: frames, vertical channel, initial errors, stream handling.")
 
 
@@ -64,10 +65,10 @@ class InsConfig:
     initial_attitude_error_arcsec: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_velocity_error_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_position_error_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    sync_timeout_s: float = 0.2
+    sync_timeout_s: float = 1.5
     sync_buffer_samples: int = 20000
     gap_threshold_periods: float = 1.5
-    clock_jump_s: float = 1.0
+    clock_jump_s: float = 2.5
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "ins") -> "InsConfig":

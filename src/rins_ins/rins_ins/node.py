@@ -163,8 +163,10 @@ class InsNode(Node):
         self._err_pub = self.create_publisher(NavError, topics.INS_ERROR, SAMPLE_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, SAMPLE_QOS)
         self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
-        self.create_subscription(Imu, topics.IMU_RAW, self._on_imu, SAMPLE_QOS)
-        self.create_subscription(GimbalState, topics.GIMBAL_STATE, self._on_gimbal, SAMPLE_QOS)
+        self._input_subs = (
+            self.create_subscription(Imu, topics.IMU_RAW, self._on_imu, SAMPLE_QOS),
+            self.create_subscription(GimbalState, topics.GIMBAL_STATE, self._on_gimbal,
+                                     SAMPLE_QOS))
         self.create_subscription(NavSatFix, topics.TRUTH_FIX, self._on_truth_fix, SAMPLE_QOS)
         self.create_subscription(Odometry, topics.TRUTH_ODOM, self._on_truth_odom, SAMPLE_QOS)
         self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, CLOCK_QOS)
@@ -227,7 +229,11 @@ class InsNode(Node):
         if self._consumed:
             self._ready_timer.cancel()
             return
-        self._send_ack(-1, 0)
+        # ready only once this side has matched the IMU and gimbal publishers too: a
+        # publisher may see the match before the subscriber does, and what it sends in
+        # between is lost (volatile durability)
+        if all(sub.get_publisher_count() > 0 for sub in self._input_subs):
+            self._send_ack(-1, 0)
 
     def _send_ack(self, stamp_ns: int, count: int) -> None:
         ack = FlowAck()
