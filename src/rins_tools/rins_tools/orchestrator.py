@@ -243,6 +243,7 @@ class FlowControl:
                  consumers: Sequence[str]) -> None:
         self.end_ns = int(end_ns)
         self.rate = float(imu_rate_hz)
+        self._ri = int(self.rate) if self.rate.is_integer() else 0
         self.last_imu_ns = int(last_imu_ns)
         self.window_ns = max(1, int(window_ns))
         self.speed = speed
@@ -311,14 +312,33 @@ class FlowControl:
             return self.end_ns
         return max(0, self.slowest()[1]) + self.window_ns
 
+    # -- the IMU grid, in plain integers (the clock loop calls these thousands of times a
+    # second; the same values as rins_common.timing, which they defer to for odd rates)
+    def _t(self, k: int) -> int:
+        """Stamp t_k [ns]."""
+        if self._ri:
+            return (k * NS + self._ri // 2) // self._ri
+        return int(sample_times_ns(self.rate, k, k + 1)[0])
+
+    def _k(self, t_ns: int) -> int:
+        """Largest k with t_k <= t_ns (0 before the first sample)."""
+        if not self._ri:
+            return sample_index(self.rate, t_ns)
+        k = (t_ns * self._ri) // NS + 1
+        while k > 0 and self._t(k) > t_ns:
+            k -= 1
+        while self._t(k + 1) <= t_ns:
+            k += 1
+        return k
+
     def _paced_ns(self, wall: float) -> int:
         assert self.w0 is not None and self.speed is not None
         sim_ns = int((wall - self.w0) * self.speed * NS)
         if sim_ns >= self.end_ns:
             return self.end_ns
-        k = sample_index(self.rate, sim_ns)
+        k = self._k(sim_ns)
         k -= k % self.tick_samples
-        return int(sample_times_ns(self.rate, k, k + 1)[0])
+        return self._t(k)
 
     def next_clock(self, wall: float) -> int | None:
         """The clock value to publish now, or None."""
@@ -362,10 +382,11 @@ class FlowControl:
         """Wall seconds until the next paced step is due (max mode: a short poll)."""
         if self.speed is None or self.w0 is None or self.clock_ns >= self.end_ns:
             return POKE_S
-        sim_ns = max(self.clock_ns, 0)
-        k = sample_index(self.rate, sim_ns)
+        k = self._k(max(self.clock_ns, 0))
         k_next = k - k % self.tick_samples + self.tick_samples
-        t_next = min(int(sample_times_ns(self.rate, k_next, k_next + 1)[0]), self.end_ns)
+        t_next = min(self._t(k_next), self.end_ns)
+        if t_next > self.limit_ns():
+            return POKE_S  # the window holds the next step: an ack (or a poke) comes first
         due = self.w0 + t_next / NS / self.speed
         return min(POKE_S, max(0.0, due - wall))
 
@@ -373,12 +394,12 @@ class FlowControl:
         """Stamp of the newest IMU sample the clock has released (-1: none)."""
         if self.clock_ns < 0:
             return -1
-        k = sample_index(self.rate, self.clock_ns)
-        return int(sample_times_ns(self.rate, k, k + 1)[0]) if k > 0 else -1
+        k = self._k(self.clock_ns)
+        return self._t(k) if k > 0 else -1
 
     def released_samples(self) -> int:
         """IMU samples the clock has released (producers must have published them)."""
-        return max(0, sample_index(self.rate, max(self.clock_ns, 0)))
+        return max(0, self._k(max(self.clock_ns, 0)))
 
     def caught_up(self, stamp_ns: int | None = None) -> bool:
         """Every consumer has acknowledged ``stamp_ns`` (default: the last IMU stamp)."""

@@ -192,7 +192,7 @@ def test_parameters_files_give_each_node_its_keys(tmp_path):
     from rins_tools.scenario import load_scenario
 
     scn = load_scenario("quickstart", ["imu.gyro.bias_deg_h=[0.01,0,0]",
-                                       "ins.output_rate_hz=2"])
+                                       "ins.output_rate_hz=2", "imu.rate_hz=20"])
     paths = P.write_params_files(scn.values, tmp_path)
     params = {role: yaml.safe_load(p.read_text())["/**"]["ros__parameters"]
               for role, p in paths.items()}
@@ -205,3 +205,14 @@ def test_parameters_files_give_each_node_its_keys(tmp_path):
     assert imu["turntable"] == tt["turntable"]  # one motion for both nodes
     assert ins["output_rate_hz"] == 2.0 and "gyro" not in ins and "site" in ins
     assert all(p["use_sim_time"] is True for p in params.values())
+
+
+@pytest.mark.parametrize("rate", [20.0, 100.0, 200.0, 3.0, 7.5, 1000.0 / 3.0])
+def test_integer_grid_equals_rins_common_timing(rate):
+    f = _flow(rate=rate)
+    for k in (0, 1, 2, 3, 7, 99, 12345, 10**7 + 1):
+        assert f._t(k) == int(sample_times_ns(rate, k, k + 1)[0])
+        t = f._t(k)
+        for dt in (-1, 0, 1):
+            if t + dt >= 0:  # the clock is never negative
+                assert f._k(t + dt) == sample_index(rate, t + dt)
