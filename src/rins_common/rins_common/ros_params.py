@@ -128,6 +128,32 @@ def param_error_line(exc: Exception, schema: Section) -> str:
     return f"bad parameter: {text}"
 
 
+def spin(node) -> None:
+    """Spin ``node`` until its context shuts down (SIGINT/SIGTERM), on rclpy's
+    EventsExecutor: about 14-35 us per received message here against 110-145 us for the
+    SingleThreadedExecutor of ``rclpy.spin``, which is what lets the graph run at 20x and
+    more (measured by bench/bench_graph.py). A ``spin_once`` loop, because
+    ``EventsExecutor.spin()`` of this Jazzy wheel busy-loops without running timers.
+    ``RINS_EXECUTOR=single`` falls back to ``rclpy.spin``.
+    """
+    import os
+
+    import rclpy
+
+    if os.environ.get("RINS_EXECUTOR", "events") == "single":
+        rclpy.spin(node)
+        return
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
 def run_node(make_node, name: str, schema: Section, args: list[str] | None = None) -> int:
     """The Jazzy main loop of a rins node: 0 after a clean shutdown, 2 on a bad parameter.
 
@@ -147,7 +173,7 @@ def run_node(make_node, name: str, schema: Section, args: list[str] | None = Non
     node = None
     try:
         node = make_node()
-        rclpy.spin(node)
+        spin(node)
     except UserError as exc:
         get_logger(name).error(str(exc))
         status = 2
