@@ -162,8 +162,9 @@ json.dump({"clock": list(clock_at.items()), "out": list(out_at.items())}, open(s
 """
 
 
-def latency_case(duration_s: float, rate: float) -> dict:
-    """``--speed 1``, IMU and INS outputs at ``rate``: IMU stamp -> INS output latency."""
+def latency_case(duration_s: float, rate: float, output_hz: float) -> dict:
+    """``--speed 1``, IMU at ``rate``, INS outputs at ``output_hz`` (each output stamped
+    with the IMU sample that produced it): IMU stamp -> INS output latency."""
     from rins_tools.domain import acquire_domain, release_domain
 
     tag = uuid.uuid4().hex
@@ -174,7 +175,7 @@ def latency_case(duration_s: float, rate: float) -> dict:
             script = Path(tmp) / "observer.py"
             script.write_text(OBSERVER)
             obs = subprocess.Popen([sys.executable, str(script), str(duration_s + 120),
-                                    str(obs_out), str(int(duration_s * rate))],
+                                    str(obs_out), str(int(duration_s * output_hz))],
                                    env=_env(tag, domain),
                                    stdout=subprocess.PIPE, text=True)
             assert obs.stdout.readline().strip() == "READY"
@@ -182,7 +183,7 @@ def latency_case(duration_s: float, rate: float) -> dict:
             sampler.start()
             proc = subprocess.run([*CLI, "run", "--duration", f"{duration_s:g}s",
                                    "--set", f"imu.rate_hz={rate:g}",
-                                   "--set", f"ins.output_rate_hz={rate:g}", "--speed", "1",
+                                   "--set", f"ins.output_rate_hz={output_hz:g}", "--speed", "1",
                                    "--bag", str(Path(tmp) / "bag")],
                                   env=_env(tag, domain), capture_output=True, text=True)
             sampler.stop.set()
@@ -210,8 +211,9 @@ def latency_case(duration_s: float, rate: float) -> dict:
     offset = ws - ts
     jitter = (offset - np.min(offset)) / 1e6
     cpu = sampler.by_role()
-    n = int(duration_s * rate)
-    return {"duration_s": duration_s, "imu_rate_hz": rate, "outputs_matched": int(lat.size),
+    n = int(duration_s * output_hz)
+    return {"duration_s": duration_s, "imu_rate_hz": rate, "output_rate_hz": output_hz,
+            "outputs_matched": int(lat.size),
             "outputs_expected": n, "latency_ms": {
                 "p50": float(np.percentile(lat, 50)), "p90": float(np.percentile(lat, 90)),
                 "p99": float(np.percentile(lat, 99)), "max": float(np.max(lat))},
@@ -245,6 +247,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs (10 min / 30 s)")
     ap.add_argument("--default", action="store_true", help="also time the default ./rins run")
+    ap.add_argument("--latency-output-hz", type=float, nargs="+", default=[20.0, 200.0],
+                    help="INS output rates of the latency runs (default: 20 and 200 Hz)")
     args = ap.parse_args()
     sp = speed_case("600s" if args.quick else "1800s", 100.0)
     print(f"speed   --speed max, IMU 100 Hz, {sp['duration']} recorded: "
@@ -253,19 +257,22 @@ def main() -> int:
     print("        CPU per IMU sample [us]: " + ", ".join(
         f"{k} {v:.0f}" for k, v in sorted(sp["cpu_us_per_sample"].items(),
                                            key=lambda kv: -kv[1])))
-    la = latency_case(30.0 if args.quick else 60.0, 200.0)
-    L = la["latency_ms"]
-    print(f"latency --speed 1, IMU and INS outputs at 200 Hz, {la['duration_s']:g} s: "
-          f"p50 {L['p50']:.2f} ms, p90 {L['p90']:.2f} ms, p99 {L['p99']:.2f} ms "
-          f"(target <= 5), max {L['max']:.1f} ms; {la['outputs_matched']}/"
-          f"{la['outputs_expected']} outputs")
-    S = la["steady_latency_ms"]
-    print(f"        after the first {WARMUP_S:g} s (steady state): p50 {S['p50']:.2f} ms, "
-          f"p90 {S['p90']:.2f} ms, p99 {S['p99']:.2f} ms, max {S['max']:.1f} ms")
-    print(f"        /clock lag behind its schedule: p50 {la['clock_schedule_lag_ms']['p50']:.2f} "
-          f"ms, p99 {la['clock_schedule_lag_ms']['p99']:.2f} ms; CPU % of wall: " + ", ".join(
-              f"{k} {v:.0f}" for k, v in sorted(la["cpu_pct_of_wall"].items(),
-                                                 key=lambda kv: -kv[1])))
+    la = {}
+    for out_hz in args.latency_output_hz:
+        r = latency_case(30.0 if args.quick else 60.0, 200.0, out_hz)
+        la[f"{out_hz:g}"] = r
+        L, S = r["latency_ms"], r["steady_latency_ms"]
+        print(f"latency --speed 1, IMU 200 Hz, INS outputs at {out_hz:g} Hz, "
+              f"{r['duration_s']:g} s: p50 {L['p50']:.2f} ms, p90 {L['p90']:.2f} ms, "
+              f"p99 {L['p99']:.2f} ms (target <= 5), max {L['max']:.1f} ms; "
+              f"{r['outputs_matched']}/{r['outputs_expected']} outputs")
+        print(f"        after the first {WARMUP_S:g} s (steady state): p50 {S['p50']:.2f} ms, "
+              f"p90 {S['p90']:.2f} ms, p99 {S['p99']:.2f} ms, max {S['max']:.1f} ms")
+        print(f"        /clock lag behind its schedule: p50 "
+              f"{r['clock_schedule_lag_ms']['p50']:.2f} ms, p99 "
+              f"{r['clock_schedule_lag_ms']['p99']:.2f} ms; CPU % of wall: " + ", ".join(
+                  f"{k} {v:.0f}" for k, v in sorted(r["cpu_pct_of_wall"].items(),
+                                                     key=lambda kv: -kv[1])))
     result = {"speed": sp, "latency": la}
     if args.default:
         de = default_case()
