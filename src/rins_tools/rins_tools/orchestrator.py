@@ -1015,7 +1015,9 @@ def _conclude(s: Session, o: Outcome, work: Path, log_dir: Path) -> int:
                       file=sys.stderr)
     if s.json_path:
         write_json(summary, s.json_path)
-    print(format_summary(summary), flush=True)
+    # with --json - the JSON owns stdout; the human summary goes to stderr then
+    print(format_summary(summary), flush=True,
+          file=sys.stderr if s.json_path == "-" else sys.stdout)
     if o.status == "failed":
         msg = f"rins: error: {o.reason}"
         if o.log_tail:

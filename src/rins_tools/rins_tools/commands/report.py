@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -12,9 +13,10 @@ def cmd_report(args: argparse.Namespace) -> int:
     summary, files, wall_s = report(args.bag, args.out)
     if getattr(args, "json", None):
         write_json(summary, args.json)
-    print(format_summary(summary))
+    stream = sys.stderr if getattr(args, "json", None) == "-" else sys.stdout
+    print(format_summary(summary), file=stream)
     out = files[0].parent if files else args.out
-    print(f"report: {len(files)} plots in {out} ({wall_s:.1f} s)")
+    print(f"report: {len(files)} plots in {out} ({wall_s:.1f} s)", file=stream)
     for f in files:
-        print(f"  {f}")
+        print(f"  {f}", file=stream)
     return 0
