@@ -178,25 +178,32 @@ class Child:
         except (ProcessLookupError, PermissionError):
             pass
 
-    def wait(self, timeout: float) -> bool:
-        try:
-            self.proc.wait(timeout=timeout)
-            return True
-        except subprocess.TimeoutExpired:
-            return False
+    def wait(self, timeout: float, abort: Callable[[], bool] = lambda: False) -> bool:
+        """Wait up to ``timeout`` s for the exit; give up early when ``abort()``."""
+        end = time.monotonic() + timeout
+        while True:
+            try:
+                self.proc.wait(timeout=max(0.0, min(0.1, end - time.monotonic())))
+                return True
+            except subprocess.TimeoutExpired:
+                if abort() or time.monotonic() >= end:
+                    return False
 
-    def stop(self, timeout: float = STOP_TIMEOUT_S, interrupted: bool = False) -> int | None:
+    def stop(self, timeout: float = STOP_TIMEOUT_S, interrupted: bool = False,
+             abort: Callable[[], bool] = lambda: False) -> int | None:
         """SIGINT (unless ``interrupted``: sent already), then SIGTERM, then SIGKILL;
         returns the exit code. One signal at a time: a second SIGINT would interrupt the
-        node's own clean shutdown."""
+        node's own clean shutdown. ``abort()`` true (a second Ctrl-C): SIGKILL at once."""
         self.expected_exit = True
         steps = ((signal.SIGINT, timeout), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0))
         for i, (sig, wait_s) in enumerate(steps):
             if self.proc.poll() is not None:
                 break
-            if not (i == 0 and interrupted):
+            if abort():
+                sig = signal.SIGKILL
+            if not (i == 0 and interrupted) or sig == signal.SIGKILL:
                 self.send(sig)
-            if self.wait(wait_s):
+            if self.wait(wait_s, abort if sig != signal.SIGKILL else (lambda: False)):
                 break
         # whatever the node may have left in its group goes too
         try:
@@ -729,9 +736,9 @@ class Graph:
             for c in self.children:
                 c.expected_exit = True
                 c.send(signal.SIGKILL)
-        self._stop_all()
+        self._stop_all(lambda: len(signals.received) >= 2)
 
-    def _stop_all(self) -> None:
+    def _stop_all(self, abort: Callable[[], bool] = lambda: False) -> None:
         order = ([c for c in self.children if c.spec.kind == "producer"]
                  + [c for c in self.children if c.spec.kind == "consumer"
                     and c.spec is not RECORDER]
@@ -742,10 +749,10 @@ class Graph:
             c.expected_exit = True
             c.send(signal.SIGINT)
         for c in first:
-            c.stop(STOP_TIMEOUT_S, interrupted=True)
+            c.stop(STOP_TIMEOUT_S, interrupted=True, abort=abort)
         for c in order:
             if c.spec is RECORDER:
-                c.stop(RECORDER_STOP_TIMEOUT_S)
+                c.stop(RECORDER_STOP_TIMEOUT_S, abort=abort)
 
 
 __all__ = ["NodeSpec", "TURNTABLE", "IMU", "INS", "RECORDER", "node_command", "Child",
@@ -797,6 +804,11 @@ def resolve_bag_dir(arg: str | None, name: str) -> Path:
     if p.exists():
         raise UserError(f"--bag: {arg!r} already exists; choose a new directory "
                         "(a bag is never overwritten)")
+    parent = p.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UserError(f"--bag: cannot create {arg!r}: {str(parent)!r} is not writable")
     return p
 
 

@@ -60,6 +60,7 @@ class Progress:
         self._hist: deque[tuple[float, float]] = deque()
         self._next_refresh = 0.0
         self._next_log_fraction = LOG_FRACTION
+        self._last_logged: float | None = None
         self._width = 0
 
     def speed(self) -> float | None:
@@ -101,7 +102,10 @@ class Progress:
             self.stream.flush()
             return
         frac = sim_s / self.total_s if self.total_s > 0 else 1.0
+        if force and sim_s == self._last_logged:
+            return  # that line is out already
         if force or frac + 1e-12 >= self._next_log_fraction:
+            self._last_logged = sim_s
             while self._next_log_fraction <= frac + 1e-12:
                 self._next_log_fraction += LOG_FRACTION
             self.stream.write(self.line(sim_s, where() if callable(where) else where,
