@@ -227,6 +227,15 @@ class Navigator:
             q_a_all = np.concatenate([self._q_prev[None, :], q_all[:-1]])
             dth_v, dv_v = unrotate_increments(dth, dv, q_a_all, q_all)
             o = self.core.update(t, dth_v, dv_v, out_t)
+        if len(o) == 0:
+            # no output stamp in these samples (most calls of the node at 1 Hz outputs):
+            # carry the gimbal attitude and skip the output arithmetic
+            if q_all is not None:
+                self._q_prev = q_all[-1]
+            else:
+                self._q_prev = quat_normalize(fn(t[-1:]))[0]
+            self._t_ns = int(t[-1])
+            return _empty_solution()
         k = o.sample
         # gimbal at both ends of each output's sample interval, and at the stamp
         if q_all is not None:

@@ -160,7 +160,10 @@ class StreamSync:
         self._segments: list[Segment] = []
         self._open = _Open(False, np.array(_IDENTITY))
         self._open.t.append(int(t0_ns))
-        self.events = 0                            # STATUS_* seen since the last take_events
+        # STATUS_* of events not tied to an IMU sample (a non-finite gimbal sample, a
+        # clock jump seen on /clock) since the last take_events; the flags of a sample
+        # travel with it in its segment's status, so they land on the output covering it
+        self.events = 0
 
     # -- input ------------------------------------------------------------------------
     def add_imu(self, t_ns: int, omega_ib_b: ArrayLike, f_b: ArrayLike) -> None:
@@ -170,15 +173,18 @@ class StreamSync:
         w = tuple(map(float, omega_ib_b))
         a = tuple(map(float, f_b))
         newest = self._last_t if self._newest_imu is None else self._newest_imu
+        # a dropped duplicate or backwards sample is flagged on the next accepted sample,
+        # so the flag lands on the output covering the stream position where it came,
+        # whatever the batching of the node
         if t == newest:
-            self._flag(STATUS_DUPLICATE)
+            self._carry |= STATUS_DUPLICATE
             self.counters.duplicates += 1
             return
         if t < newest:
             if newest - t > self._jump_ns:
                 self._clock_jump(t, w, a)
             else:
-                self._flag(STATUS_BACKWARDS)
+                self._carry |= STATUS_BACKWARDS
                 self.counters.backwards += 1
             return
         self._newest_imu = t
@@ -330,7 +336,6 @@ class StreamSync:
         if g is not None:
             self._last_g = (s.t_ns, g)
         self.counters.imu_samples += 1
-        self._flag(status)
         if s.restart:
             # the new start: its interval lies before it, so it only sets time and gimbal
             self._close_open()
@@ -348,7 +353,6 @@ class StreamSync:
                 and dt > self.config.gap_threshold_periods * self._period_ns:
             status |= STATUS_IMU_GAP
             self.counters.gaps += 1
-            self._flag(STATUS_IMU_GAP)
         if not bridged:
             self._period_ns = dt if self._period_ns is None else min(self._period_ns, dt)
         dt_s = dt / NS

@@ -149,11 +149,14 @@ def test_duplicate_and_backwards_imu_samples_are_dropped():
             sync.add_imu(t[i - 3], w[i - 3], f[i - 3])  # 30 ms back: a stray sample
         sync.add_gimbal(t[i], q[i], om[i])
     assert sync.counters.duplicates == 1 and sync.counters.backwards == 1
-    assert sync.take_events() == STATUS_DUPLICATE | STATUS_BACKWARDS
+    assert sync.take_events() == 0      # tied to the stream position, not to the batch
     tt, dth, _, st = cat(sync.take())
     assert_array_equal(tt, t)
     assert_allclose(dth, w * 0.01, rtol=1e-15)
-    assert_array_equal(st, 0)
+    # both flags ride on the next accepted sample (11), in the output covering the fault
+    expected = np.zeros(20, dtype=int)
+    expected[11] = STATUS_DUPLICATE | STATUS_BACKWARDS
+    assert_array_equal(st, expected)
 
 
 def test_nonfinite_imu_sample_is_dropped_and_bridged():
