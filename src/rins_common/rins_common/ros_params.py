@@ -14,8 +14,23 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from . import topics
 from .config import MISALIGNMENT_KEYS, Key, Section, iter_keys
+
+# QoS of the rins graph, chosen once (see rins_common.topics for the protocol):
+#: sample and output topics: reliable, deeper than the flow window, volatile
+SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        depth=topics.SAMPLE_QUEUE_DEPTH, durability=DurabilityPolicy.VOLATILE)
+#: /rins/scenario, /rins/imu/error_model: a late subscriber still gets them
+LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, depth=1,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       depth=topics.CLOCK_QUEUE_DEPTH)
+ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                     depth=topics.ACK_QUEUE_DEPTH)
 
 _TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
           "str": ParameterType.PARAMETER_STRING, "choice": ParameterType.PARAMETER_STRING,

@@ -44,6 +44,9 @@ JOINT_INNER = "rins_inner"
 
 #: Reliable KEEP_LAST depth for sample topics: far deeper than the flow window.
 SAMPLE_QUEUE_DEPTH = 5000
+#: Reliable KEEP_LAST depth of /clock and of /rins/flow/ack.
+CLOCK_QUEUE_DEPTH = 100
+ACK_QUEUE_DEPTH = 1000
 #: Largest simulated time [s] the clock may run ahead of the slowest consumer.
 FLOW_WINDOW_S = 2.0
 #: Consumers acknowledge at least every this many IMU samples.

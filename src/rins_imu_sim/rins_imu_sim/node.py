@@ -51,7 +51,6 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rins_msgs.msg import FlowAck, ImuErrorModel
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, Temperature
@@ -59,7 +58,8 @@ from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, Temperature
 from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Key, Section
-from rins_common.ros_params import declare_section, reject_undeclared, run_node
+from rins_common.ros_params import (ACK_QOS, CLOCK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
+                                     reject_undeclared, run_node)
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
 from rins_turntable import config as _turntable
@@ -81,15 +81,6 @@ CHUNK_SAMPLES = 20_000
 #: Ready-ack period on the steady clock [s].
 READY_ACK_PERIOD_S = 0.2
 
-SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                        depth=topics.SAMPLE_QUEUE_DEPTH, durability=DurabilityPolicy.VOLATILE)
-LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST, depth=1,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                       depth=100)
-ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                     depth=1000)
 
 
 class ImuSimNode(Node):

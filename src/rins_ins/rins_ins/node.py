@@ -48,7 +48,6 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rins_msgs.msg import FlowAck, GimbalState, NavError
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix
@@ -58,7 +57,8 @@ from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Key, Section
 from rins_common.errors import UserError
-from rins_common.ros_params import declare_section, reject_undeclared, run_node
+from rins_common.ros_params import (ACK_QOS, CLOCK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
+                                     reject_undeclared, run_node)
 from rins_common.rotation import quat_rotate
 from rins_common.units import DEG, NS
 
@@ -78,15 +78,6 @@ WALL_TIMEOUT_S = 1.0
 #: Diagnostics period in simulated time [ns].
 DIAGNOSTICS_PERIOD_NS = NS
 
-SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                        depth=topics.SAMPLE_QUEUE_DEPTH, durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                       depth=100)
-ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                     depth=1000)
-LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
-                         history=HistoryPolicy.KEEP_LAST, depth=1,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 #: A covariance source: ``f(t_ns) -> (cov_enu_m2 (3, 3), COVARIANCE_TYPE_*)`` or None.
 CovarianceSource = Callable[[int], "tuple[np.ndarray, int] | None"]

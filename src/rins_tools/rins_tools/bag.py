@@ -81,9 +81,9 @@ SAMPLE_QOS = QosSpec(T.SAMPLE_QUEUE_DEPTH)
 #: Latched topics (/rins/scenario, /rins/imu/error_model).
 LATCHED_QOS = QosSpec(1, "transient_local")
 #: /clock.
-CLOCK_QOS = QosSpec(100)
+CLOCK_QOS = QosSpec(T.CLOCK_QUEUE_DEPTH)
 #: /rins/flow/ack.
-ACK_QOS = QosSpec(1000)
+ACK_QOS = QosSpec(T.ACK_QUEUE_DEPTH)
 #: /diagnostics (diagnostic_updater publishes reliable, volatile).
 DIAGNOSTICS_QOS = QosSpec(100)
 

@@ -31,14 +31,14 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rins_msgs.msg import FlowAck, GimbalState
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from rins_common import topics
 from rins_common.config import Key, Section
-from rins_common.ros_params import declare_section, reject_undeclared, run_node
+from rins_common.ros_params import (ACK_QOS, CLOCK_QOS, SAMPLE_QOS, declare_section,
+                                     reject_undeclared, run_node)
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import NS
 
@@ -59,12 +59,6 @@ CHUNK_SAMPLES = 4096
 #: Ready-ack period on the steady clock [s].
 READY_ACK_PERIOD_S = 0.2
 
-SAMPLE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                        depth=topics.SAMPLE_QUEUE_DEPTH, durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                       depth=100)
-ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                     depth=1000)
 
 
 class TurntableNode(Node):
