@@ -223,8 +223,11 @@ class InsNode(Node):
         # ready only once this side has matched the IMU and gimbal publishers too: a
         # publisher may see the match before the subscriber does, and what it sends in
         # between is lost (volatile durability)
+        # count: the subscriptions matched on every output (the orchestrator waits for
+        # its recorder to be among them before starting the clock)
         if all(sub.get_publisher_count() > 0 for sub in self._input_subs):
-            self._send_ack(-1, 0)
+            self._send_ack(-1, min(pub.get_subscription_count() for pub in (
+                self._fix_pub, self._odom_pub, self._imu_pub, self._err_pub)))
 
     def _send_ack(self, stamp_ns: int, count: int) -> None:
         ack = FlowAck()

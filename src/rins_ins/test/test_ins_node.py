@@ -145,15 +145,16 @@ def run_node(ctx, seconds: int, feed_kwargs=None, truth=True, params=()):
     try:
         assert node.get_parameter("use_sim_time").value is True
         # ready: stamp -1, count 0, before any sample; and the probe is connected
-        assert spin_until(ex, lambda: any(a.node == "ins" and a.stamp_ns == -1
+        assert spin_until(ex, lambda: any(a.node == "ins" and a.stamp_ns == -1 and a.count >= 1
                                           for a in probe.got["ack"])
                           and node.count_subscribers(topics.INS_FIX) >= 1
                           and probe.imu.get_subscription_count() >= 1
                           and probe.gimbal.get_subscription_count() >= 1
                           and probe.tfix.get_subscription_count() >= 1
                           and probe.todom.get_subscription_count() >= 1)
-        ready = [a for a in probe.got["ack"] if a.stamp_ns == -1][0]
-        assert ready.count == 0
+        # ready acks count the subscriptions matched on every output (here: the probe)
+        ready = [a for a in probe.got["ack"] if a.stamp_ns == -1][-1]
+        assert ready.count == 1
         probe.publish_clock(0)
         per_s = int(RATE_HZ)
         for sec in range(1, seconds + 1):

@@ -247,7 +247,8 @@ class FlowControl:
 
     def __init__(self, *, end_ns: int, imu_rate_hz: float, last_imu_ns: int, window_ns: int,
                  speed: float | None, producers: Mapping[str, int],
-                 consumers: Sequence[str]) -> None:
+                 consumers: Sequence[str], consumer_min: Mapping[str, int] | None = None
+                 ) -> None:
         self.end_ns = int(end_ns)
         self.rate = float(imu_rate_hz)
         self._ri = int(self.rate) if self.rate.is_integer() else 0
@@ -256,6 +257,10 @@ class FlowControl:
         self.speed = speed
         self.producers = dict(producers)
         self.consumers = list(consumers)
+        # a consumer that also publishes (the INS) is ready once its outputs are matched
+        # by this many subscriptions (the recorder): what a writer sends before it has
+        # matched a reader is lost, whatever the reader already sees
+        self.consumer_min = dict(consumer_min or {})
         self.producer_count: dict[str, int] = {}
         self.ready: set[str] = set()
         self.acked: dict[str, tuple[int, int]] = {c: (-1, 0) for c in self.consumers}
@@ -281,7 +286,7 @@ class FlowControl:
                 self.producer_count[node] = int(count)
                 if count >= self.producers[node]:
                     self.ready.add(node)
-            elif node in self.acked:
+            elif node in self.acked and count >= self.consumer_min.get(node, 0):
                 self.ready.add(node)
             return
         if node in self.acked:
@@ -920,7 +925,8 @@ def execute(s: Session) -> int:
         rate = scn.imu.rate_hz
         flow = FlowControl(end_ns=s.end_ns, imu_rate_hz=rate, last_imu_ns=s.last_imu_ns,
                            window_ns=flow_window_ns(scn.ins.sync_timeout_s, rate),
-                           speed=s.speed, producers=producers, consumers=consumers)
+                           speed=s.speed, producers=producers, consumers=consumers,
+                           consumer_min={INS.ack_name: 1} if s.bag_dir is not None else None)
         if s.player is not None:
             s.player.consumers = len(consumers)
         where_fn = None
