@@ -61,6 +61,7 @@ from rins_ins.config import InsConfig  # noqa: E402
 from rins_ins.navigator import Navigator  # noqa: E402
 from rins_ins.sync import StreamSync  # noqa: E402
 from rins_turntable.schedule import yuan16  # noqa: E402
+from rins_tools.testing import spin_until, stamp_ns
 
 pytestmark = pytest.mark.ros
 
@@ -189,10 +190,6 @@ def set_stamp(msg, t_ns: int) -> None:
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(t_ns), NS)
 
 
-def stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
-
-
 class Producers:
     """Test-side node: /clock, IMU, gimbal and truth publishers; records the INS."""
 
@@ -253,15 +250,6 @@ class Producers:
         set_stamp(od, t_ns)
         od.pose.pose.orientation.w = 1.0
         self.todom.publish(od)
-
-
-def spin_until(executor, predicate, timeout_s: float = 20.0) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=0.02)
-    return predicate()
 
 
 @dataclass

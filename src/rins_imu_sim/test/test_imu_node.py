@@ -31,7 +31,7 @@ from rins_imu_sim.config import ImuConfig  # noqa: E402
 from rins_imu_sim.model import ImuModel, temperature_degc  # noqa: E402
 from rins_imu_sim.node import ACK_QOS, CLOCK_QOS, LATCHED_QOS, SAMPLE_QOS, ImuSimNode  # noqa: E402
 from rins_imu_sim.truth import Truth  # noqa: E402
-from rins_tools.testing import ros_domain, ros_context  # noqa: E402,F401  (fixture)
+from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
 from rins_turntable.schedule import yuan16  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -77,19 +77,6 @@ class Probe:
         msg = ClockMsg()
         msg.clock.sec, msg.clock.nanosec = divmod(t_ns, NS)
         self.clock.publish(msg)
-
-
-def spin_until(executor, predicate, timeout_s: float = 20.0) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return predicate()
-
-
-def stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
 
 def _overrides():

@@ -33,7 +33,7 @@ from rins_ins import outputs  # noqa: E402
 from rins_ins.config import InsConfig  # noqa: E402
 from rins_ins.navigator import Navigator  # noqa: E402
 from rins_ins.node import ACK_QOS, CLOCK_QOS, SAMPLE_QOS, InsNode  # noqa: E402
-from rins_tools.testing import ros_domain, ros_context  # noqa: E402,F401  (fixture)
+from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
 from rins_turntable.schedule import yuan16  # noqa: E402
 
 pytestmark = pytest.mark.ros
@@ -47,10 +47,6 @@ SITE = Site(36.0, 127.0, 0.0)
 def ctx(ros_context):
     """A private rclpy Context on a private, localhost-only domain."""
     return ros_context
-
-
-def stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
 
 def set_stamp(msg, t_ns: int) -> None:
@@ -115,15 +111,6 @@ class Probe:
             set_stamp(od, t)
             od.pose.pose.orientation.w = 1.0
             self.todom.publish(od)
-
-
-def spin_until(executor, predicate, timeout_s: float = 30.0) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=0.02)
-    return predicate()
 
 
 def make_stream(n: int, gyro_bias_x_deg_h: float = 0.0):

@@ -47,3 +47,21 @@ def ros_context(ros_domain, monkeypatch):
         yield context
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def spin_until(executor, predicate, timeout_s: float = 30.0, step_s: float = 0.02) -> bool:
+    """Spin ``executor`` until ``predicate()`` holds or ``timeout_s`` of wall time passes;
+    return the predicate's last value (tests assert on it)."""
+    import time
+
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=step_s)
+    return predicate()
+
+
+def stamp_ns(msg) -> int:
+    """``header.stamp`` of a message as integer nanoseconds."""
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from rins_common import topics  # noqa: E402
 from rins_common.errors import UserError  # noqa: E402
 from rins_common.units import NS  # noqa: E402
-from rins_tools.testing import ros_domain, ros_context  # noqa: E402,F401  (fixture)
+from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
 from rins_turntable.node import ACK_QOS, CLOCK_QOS, SAMPLE_QOS, TurntableNode  # noqa: E402
 from rins_turntable.schedule import yuan16  # noqa: E402
 
@@ -57,19 +57,6 @@ class Probe:
         msg = ClockMsg()
         msg.clock.sec, msg.clock.nanosec = divmod(t_ns, NS)
         self.clock.publish(msg)
-
-
-def spin_until(executor, predicate, timeout_s: float = 20.0) -> bool:
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=0.05)
-    return predicate()
-
-
-def stamp_ns(msg) -> int:
-    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
 
 def test_flow_control_stamps_counts_and_values(ctx):
