@@ -135,36 +135,47 @@ import rclpy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import NavSatFix
+from sensor_msgs.msg import Imu, NavSatFix
+from rins_msgs.msg import GimbalState
 from rclpy.experimental import EventsExecutor
 stop = []
 signal.signal(signal.SIGTERM, lambda *a: stop.append(1))
 rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
 node = rclpy.create_node("latency_observer")
-clock_at, out_at = {}, {}
+clock_at, out_at, imu_at, gim_at = {}, {}, {}, {}
 NS = 1_000_000_000
 def on_clock(m):
     t = m.clock.sec * NS + m.clock.nanosec
     clock_at.setdefault(t, time.perf_counter_ns())
 def on_fix(m):
     out_at.setdefault(m.header.stamp.sec * NS + m.header.stamp.nanosec, time.perf_counter_ns())
+def on_imu(m):
+    imu_at.setdefault(m.header.stamp.sec * NS + m.header.stamp.nanosec, time.perf_counter_ns())
+def on_gimbal(m):
+    gim_at.setdefault(m.header.stamp.sec * NS + m.header.stamp.nanosec, time.perf_counter_ns())
 q = lambda d: QoSProfile(depth=d, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST)
 node.create_subscription(Clock, "/clock", on_clock, q(100))
 node.create_subscription(NavSatFix, "/rins/ins/fix", on_fix, q(5000))
+if sys.argv[4] == "hops":
+    node.create_subscription(Imu, "/rins/imu/data_raw", on_imu, q(5000))
+    node.create_subscription(GimbalState, "/rins/gimbal/state", on_gimbal, q(5000))
 ex = EventsExecutor()
 ex.add_node(node)
 print("READY", flush=True)
 end = time.monotonic() + float(sys.argv[1])
 while time.monotonic() < end and not stop and len(out_at) < int(sys.argv[3]):
     ex.spin_once(timeout_sec=0.05)
-json.dump({"clock": list(clock_at.items()), "out": list(out_at.items())}, open(sys.argv[2], "w"))
+json.dump({"clock": list(clock_at.items()), "out": list(out_at.items()),
+           "imu": list(imu_at.items()), "gimbal": list(gim_at.items())}, open(sys.argv[2], "w"))
 """
 
 
-def latency_case(duration_s: float, rate: float, output_hz: float) -> dict:
+def latency_case(duration_s: float, rate: float, output_hz: float, hops: bool = False) -> dict:
     """``--speed 1``, IMU at ``rate``, INS outputs at ``output_hz`` (each output stamped
-    with the IMU sample that produced it): IMU stamp -> INS output latency."""
+    with the IMU sample that produced it): IMU stamp -> INS output latency. ``hops``: the
+    observer also takes the IMU and gimbal samples (one more subscriber on each, so a
+    little more load) and the latency is split into its legs."""
     from rins_tools.domain import acquire_domain, release_domain
 
     tag = uuid.uuid4().hex
@@ -175,7 +186,8 @@ def latency_case(duration_s: float, rate: float, output_hz: float) -> dict:
             script = Path(tmp) / "observer.py"
             script.write_text(OBSERVER)
             obs = subprocess.Popen([sys.executable, str(script), str(duration_s + 120),
-                                    str(obs_out), str(int(duration_s * output_hz))],
+                                    str(obs_out), str(int(duration_s * output_hz)),
+                                    "hops" if hops else "-"],
                                    env=_env(tag, domain),
                                    stdout=subprocess.PIPE, text=True)
             assert obs.stdout.readline().strip() == "READY"
@@ -212,7 +224,19 @@ def latency_case(duration_s: float, rate: float, output_hz: float) -> dict:
     jitter = (offset - np.min(offset)) / 1e6
     cpu = sampler.by_role()
     n = int(duration_s * output_hz)
-    return {"duration_s": duration_s, "imu_rate_hz": rate, "output_rate_hz": output_hz,
+    legs = {}
+    if hops:
+        imu_at = dict((int(t), w) for t, w in d["imu"])
+        gim_at = dict((int(t), w) for t, w in d["gimbal"])
+        rows = [(clock_at[t], imu_at[t], gim_at[t], w) for t, w in
+                ((int(t), w) for t, w in d["out"])
+                if t >= WARMUP_S * 1e9 and t in clock_at and t in imu_at and t in gim_at]
+        c, i, g, f = (np.array(x, dtype=float) for x in zip(*rows))
+        for name, x in (("clock_to_imu", i - c), ("clock_to_gimbal", g - c),
+                        ("inputs_to_fix", f - np.maximum(i, g))):
+            legs[name] = {"p50": float(np.percentile(x, 50) / 1e6),
+                          "p99": float(np.percentile(x, 99) / 1e6)}
+    return {"legs_ms": legs,"duration_s": duration_s, "imu_rate_hz": rate, "output_rate_hz": output_hz,
             "outputs_matched": int(lat.size),
             "outputs_expected": n, "latency_ms": {
                 "p50": float(np.percentile(lat, 50)), "p90": float(np.percentile(lat, 90)),
@@ -247,19 +271,25 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs (10 min / 30 s)")
     ap.add_argument("--default", action="store_true", help="also time the default ./rins run")
+    ap.add_argument("--latency-only", action="store_true", help="skip the speed run")
+    ap.add_argument("--hops", action="store_true",
+                    help="split the latency into its legs (the observer takes the IMU and "
+                         "gimbal topics too)")
     ap.add_argument("--latency-output-hz", type=float, nargs="+", default=[20.0, 200.0],
                     help="INS output rates of the latency runs (default: 20 and 200 Hz)")
     args = ap.parse_args()
-    sp = speed_case("600s" if args.quick else "1800s", 100.0)
-    print(f"speed   --speed max, IMU 100 Hz, {sp['duration']} recorded: "
-          f"speed_x = {sp['speed_x']:.1f} (target >= 20), lost_samples = {sp['lost_samples']}, "
-          f"graph wall {sp['wall_s']:.1f} s, total {sp['total_wall_s']:.1f} s")
-    print("        CPU per IMU sample [us]: " + ", ".join(
-        f"{k} {v:.0f}" for k, v in sorted(sp["cpu_us_per_sample"].items(),
-                                           key=lambda kv: -kv[1])))
+    sp = None if args.latency_only else speed_case("600s" if args.quick else "1800s", 100.0)
+    if sp is not None:
+        print(f"speed   --speed max, IMU 100 Hz, {sp['duration']} recorded: "
+              f"speed_x = {sp['speed_x']:.1f} (target >= 20), "
+              f"lost_samples = {sp['lost_samples']}, "
+              f"graph wall {sp['wall_s']:.1f} s, total {sp['total_wall_s']:.1f} s")
+        print("        CPU per IMU sample [us]: " + ", ".join(
+            f"{k} {v:.0f}" for k, v in sorted(sp["cpu_us_per_sample"].items(),
+                                               key=lambda kv: -kv[1])))
     la = {}
     for out_hz in args.latency_output_hz:
-        r = latency_case(30.0 if args.quick else 60.0, 200.0, out_hz)
+        r = latency_case(30.0 if args.quick else 60.0, 200.0, out_hz, args.hops)
         la[f"{out_hz:g}"] = r
         L, S = r["latency_ms"], r["steady_latency_ms"]
         print(f"latency --speed 1, IMU 200 Hz, INS outputs at {out_hz:g} Hz, "
@@ -268,6 +298,8 @@ def main() -> int:
               f"{r['outputs_matched']}/{r['outputs_expected']} outputs")
         print(f"        after the first {WARMUP_S:g} s (steady state): p50 {S['p50']:.2f} ms, "
               f"p90 {S['p90']:.2f} ms, p99 {S['p99']:.2f} ms, max {S['max']:.1f} ms")
+        for leg, v in r["legs_ms"].items():
+            print(f"        {leg.replace('_', ' ')}: p50 {v['p50']:.2f} ms, p99 {v['p99']:.2f} ms")
         print(f"        /clock lag behind its schedule: p50 "
               f"{r['clock_schedule_lag_ms']['p50']:.2f} ms, p99 "
               f"{r['clock_schedule_lag_ms']['p99']:.2f} ms; CPU % of wall: " + ", ".join(

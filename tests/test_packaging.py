@@ -126,7 +126,7 @@ def test_rins_common_ros_dependencies_only_for_ros_params():
     """rins_common's only ROS-aware module is ros_params (the nodes' parameter helper);
     its manifest declares exactly what that module needs beyond numpy/scipy/yaml."""
     assert exec_depends("rins_common") == {"python3-numpy", "python3-scipy", "python3-yaml",
-                                           "rclpy", "rcl_interfaces"}
+                                           "rclpy", "rcl_interfaces", "rosgraph_msgs"}
 
 
 def test_rins_common_core_imports_without_ros():
@@ -135,7 +135,7 @@ def test_rins_common_core_imports_without_ros():
                      if p.stem not in ("__init__", "ros_params"))
     code = ("import importlib, sys\n"
             f"for m in {modules!r}: importlib.import_module('rins_common.' + m)\n"
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces'))\n"
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces', 'rosgraph_msgs'))\n"
             "sys.exit('imported ' + ', '.join(bad) if bad else 0)\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr

@@ -13,6 +13,7 @@
   <!-- only rins_common/ros_params.py (the nodes' parameter helper) uses these -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -143,6 +143,36 @@ def param_error_line(exc: Exception, schema: Section) -> str:
     return f"bad parameter: {text}"
 
 
+def use_sim_clock(node: Node, on_clock) -> Any:
+    """Switch ``node`` to simulated time with ONE ``/clock`` subscription; return it.
+
+    ``use_sim_time = true`` makes rclpy's TimeSource subscribe ``/clock`` (best effort,
+    depth 1) besides the node's own reliable subscription that the flow control needs,
+    so every clock step would wake the node twice and cost the orchestrator one more
+    delivery per node: about 0.25 ms of CPU each here, at 200 clock steps a second on two
+    cores. The node's subscription (:data:`CLOCK_QOS`) therefore also feeds the TimeSource
+    (``node.get_clock()`` still follows ``/clock``, before ``on_clock`` runs) and the
+    TimeSource's own subscription is removed. Uses the TimeSource of rclpy 7.1 (Jazzy,
+    pinned); ``test_ros_params`` checks the node has one ``/clock`` subscription and a
+    clock that follows it.
+    """
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock as ClockMsg
+
+    node.set_parameters([Parameter("use_sim_time", value=True)])
+    source = node._time_source
+    if source._clock_sub is not None:
+        node.destroy_subscription(source._clock_sub)
+        source._clock_sub = None
+    feed = source.clock_callback
+
+    def callback(msg: ClockMsg) -> None:
+        feed(msg)
+        on_clock(msg)
+
+    return node.create_subscription(ClockMsg, topics.CLOCK, callback, CLOCK_QOS)
+
+
 def spin(node) -> None:
     """Spin ``node`` until its context shuts down (SIGINT/SIGTERM), on rclpy's
     EventsExecutor: about 14-35 us per received message here against 110-145 us for the

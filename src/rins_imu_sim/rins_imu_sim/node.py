@@ -42,6 +42,7 @@ published, in order, generated in one vectorised truth + model call per chunk of
 """
 from __future__ import annotations
 
+import copy
 import sys
 
 import numpy as np
@@ -50,7 +51,6 @@ from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rins_msgs.msg import FlowAck, ImuErrorModel
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, Temperature
@@ -58,8 +58,8 @@ from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, Temperature
 from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Key, Section
-from rins_common.ros_params import (ACK_QOS, CLOCK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
-                                     reject_undeclared, run_node)
+from rins_common.ros_params import (ACK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
+                                     reject_undeclared, run_node, use_sim_clock)
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
 from rins_turntable import config as _turntable
@@ -115,7 +115,6 @@ class ImuSimNode(Node):
         self.rate_hz = self.config.rate_hz
         self.truth = Truth(self.schedule, self.site, self.config.lever_arm_m)
         self.model = ImuModel(self.config)
-        self.set_parameters([Parameter("use_sim_time", value=True)])
 
         self._next_k = 1            # next IMU sample number
         self._next_j = 1            # next output-rate sample number
@@ -128,18 +127,30 @@ class ImuSimNode(Node):
         self._model_pub = self.create_publisher(ImuErrorModel, topics.IMU_ERROR_MODEL,
                                                 LATCHED_QOS)
         self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
-        self._clock_sub = self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock,
-                                                   CLOCK_QOS)
+        self._clock_sub = use_sim_clock(self, self._on_clock)
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self._ack_timer = self.create_timer(READY_ACK_PERIOD_S, self._ready_ack,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._imu_msg = self._imu_template()
         self._model_pub.publish(self.error_model_msg())
+        self._warm_up()
         g, a = self.config.gyro, self.config.accel
         self.get_logger().info(
             f"IMU {self.rate_hz:g} Hz, seed {self.config.seed}; {self.schedule.summary()}; "
             f"gyro bias {list(g.bias_deg_h)} deg/h, ARW {g.arw_deg_rth:g} deg/rt-h; "
             f"accel bias {list(a.bias_ug)} ug, VRW {a.vrw_ug_rthz:g} ug/rt-Hz")
+
+    def _warm_up(self) -> None:
+        """Run the compiled kernels once, on a copy of the model, before the first ready ack.
+
+        numba loads a kernel from its disk cache (or compiles it) on the first call: 0.3 s
+        here, which would stall the first samples of a paced run; the orchestrator starts
+        the clock only after the ready acks, so this costs no simulated time. The interval
+        spans a whole cycle so every kind of schedule piece is integrated once.
+        """
+        t_ns = np.array([0, max(self.schedule.cycle_ns, NS)], dtype=np.int64)
+        dth, dv = self.truth.increments(t_ns)
+        copy.deepcopy(self.model).measure(t_ns, dth, dv)
 
     @property
     def published(self) -> int:

@@ -30,8 +30,9 @@ from typing import Callable, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rins_common.rotation import (IDENTITY, quat_conj, quat_from_rotvec, quat_mul,
-                                  quat_normalize, quat_rotate, quat_to_rotvec)
+from rins_common.jit import njit
+from rins_common.rotation import (IDENTITY, qmul_s, qrotate_s, qrotvec_s, quat_conj,
+                                  quat_from_rotvec, quat_mul, quat_normalize, quat_to_rotvec)
 from rins_common.site import Site
 from rins_common.units import NS
 
@@ -72,38 +73,102 @@ def slerp(q_a: ArrayLike, q_b: ArrayLike, frac: ArrayLike) -> NDArray:
     return quat_mul(qa, quat_from_rotvec(np.asarray(frac, dtype=float)[..., None] * r))
 
 
-def _mean_correction(v: NDArray, axis: NDArray, angle: NDArray) -> NDArray:
-    """Divide the components of ``v`` perpendicular to ``axis`` by sinc(angle / 2)."""
-    par = axis * np.sum(axis * v, axis=-1, keepdims=True)
-    # np.sinc(x) = sin(pi x) / (pi x); the argument is angle / 2 / pi
-    s = np.sinc(angle / (2.0 * np.pi))
-    return par + (v - par) / s[..., None]
+@njit
+def _unrotate_one(dth: NDArray, dv: NDArray, qa: NDArray, qb: NDArray, frac: float,
+                  out_dth: NDArray, out_dv: NDArray, out_q: NDArray) -> None:
+    """(U2) for one interval, and the gimbal at fraction ``frac`` of it (slerp).
+
+    ``dth``, ``dv`` (3,) block increments; ``qa``, ``qb`` (4,) unit gimbal attitudes at
+    the interval ends; writes the vehicle increments to ``out_dth``, ``out_dv`` (3,) and
+    ``q_a exp(frac r)`` to ``out_q`` (4,).
+    """
+    # r = rotvec(q_a^-1 q_b) with the sign making the scalar part >= 0 (angle <= pi)
+    qc = np.empty(4)
+    qc[0], qc[1], qc[2], qc[3] = -qa[0], -qa[1], -qa[2], qa[3]
+    d = np.empty(4)
+    qmul_s(qc, qb, d)
+    n = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + d[3] * d[3])
+    sgn = -1.0 if d[3] < 0.0 else 1.0
+    dx, dy, dz, dw = sgn * d[0] / n, sgn * d[1] / n, sgn * d[2] / n, sgn * d[3] / n
+    s = np.sqrt(dx * dx + dy * dy + dz * dz)
+    angle = 2.0 * np.arctan2(s, dw)
+    if abs(angle) < 1e-4:
+        a2 = angle * angle
+        k = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0
+    else:
+        k = np.sin(0.5 * angle) / angle
+    rx, ry, rz = dx / k, dy / k, dz / k
+    # mid-interval attitude q_m = q_a exp(r / 2)
+    e = np.empty(4)
+    qrotvec_s(0.5 * rx, 0.5 * ry, 0.5 * rz, e)
+    qm = np.empty(4)
+    qmul_s(qa, e, qm)
+    ax = np.empty(3)
+    safe = angle if angle > 0.0 else 1.0
+    qrotate_s(qm, rx / safe, ry / safe, rz / safe, ax)
+    qrotate_s(qm, dth[0] - rx, dth[1] - ry, dth[2] - rz, out_dth)
+    qrotate_s(qm, dv[0], dv[1], dv[2], out_dv)
+    # the mean of a vector turning at a constant rate is shortened by sinc(angle / 2)
+    # perpendicular to the axis: divide that part back out
+    h = 0.5 * angle
+    sinc = np.sin(h) / h if h != 0.0 else 1.0
+    for v in (out_dth, out_dv):
+        dot = ax[0] * v[0] + ax[1] * v[1] + ax[2] * v[2]
+        for i in range(3):
+            par = ax[i] * dot
+            v[i] = par + (v[i] - par) / sinc
+    if frac == 1.0:
+        out_q[:] = qb
+    else:
+        qrotvec_s(frac * rx, frac * ry, frac * rz, e)
+        qmul_s(qa, e, out_q)
+
+
+@njit
+def _unrotate_kernel(dth: NDArray, dv: NDArray, qa: NDArray, qb: NDArray, frac: NDArray
+                     ) -> tuple[NDArray, NDArray, NDArray]:
+    n = dth.shape[0]
+    out_dth, out_dv, out_q = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 4))
+    for i in range(n):
+        _unrotate_one(dth[i], dv[i], qa[i], qb[i], frac[i], out_dth[i], out_dv[i], out_q[i])
+    return out_dth, out_dv, out_q
 
 
 def unrotate_increments(dtheta_b: ArrayLike, dv_b: ArrayLike, rot_vehicle_imu_a: ArrayLike,
-                        rot_vehicle_imu_b: ArrayLike) -> tuple[NDArray, NDArray]:
+                        rot_vehicle_imu_b: ArrayLike, frac: ArrayLike | None = None
+                        ) -> tuple[NDArray, NDArray] | tuple[NDArray, NDArray, NDArray]:
     """Block increments to vehicle increments with the gimbal motion removed (U2).
+
+    One compiled loop (:mod:`rins_common.jit`), so a single output costs microseconds:
+    the node calls it for every output.
 
     Parameters
     ----------
     dtheta_b, dv_b : (N, 3)
         Block increments over the intervals [rad], [m/s] (IMU axes).
     rot_vehicle_imu_a, rot_vehicle_imu_b : (N, 4)
-        Gimbal attitude at the start and the end of each interval.
+        Gimbal attitude (unit quaternions) at the start and the end of each interval.
+    frac : (N,) float, optional
+        Also return the gimbal attitude at these fractions of the intervals (the slerp
+        ``q_a exp(frac rotvec(q_a^-1 q_b))``, exact for a fixed-axis turn; ``q_b`` where
+        ``frac == 1``).
 
     Returns
     -------
     dtheta_v, dv_v : (N, 3)
         The vehicle's inertial angle increment and specific-force increment in
         base_link axes [rad], [m/s].
+    rot_vehicle_imu : (N, 4)
+        Only with ``frac``: the gimbal attitude there.
     """
-    r, q_mid = gimbal_interval(rot_vehicle_imu_a, rot_vehicle_imu_b)
-    angle = np.linalg.norm(r, axis=-1)
-    safe = np.where(angle > 0.0, angle, 1.0)
-    axis_v = quat_rotate(q_mid, r / safe[..., None])
-    dth_v = quat_rotate(q_mid, np.asarray(dtheta_b, dtype=float) - r)
-    dv_v = quat_rotate(q_mid, np.asarray(dv_b, dtype=float))
-    return _mean_correction(dth_v, axis_v, angle), _mean_correction(dv_v, axis_v, angle)
+    dth = np.ascontiguousarray(dtheta_b, dtype=float).reshape(-1, 3)
+    dv = np.ascontiguousarray(dv_b, dtype=float).reshape(-1, 3)
+    qa = np.ascontiguousarray(rot_vehicle_imu_a, dtype=float).reshape(-1, 4)
+    qb = np.ascontiguousarray(rot_vehicle_imu_b, dtype=float).reshape(-1, 4)
+    f = np.ones(len(dth)) if frac is None else \
+        np.ascontiguousarray(np.broadcast_to(np.asarray(frac, dtype=float), len(dth)))
+    dth_v, dv_v, q = _unrotate_kernel(dth, dv, qa, qb, f)
+    return (dth_v, dv_v) if frac is None else (dth_v, dv_v, q)
 
 
 @dataclass(frozen=True)
@@ -247,13 +312,12 @@ class Navigator:
             qa[k == 0] = self._q_prev           # the carried attitude at t_ns[0]
             qb = quat_normalize(fn(t[k + 1]))
             q_end = quat_normalize(fn(t[-1:]))[0]
+        # a stamp inside an interval: the gimbal turns about a fixed axis there (slerp)
+        dth_v, dv_v, q_out = unrotate_increments(dth[k], dv[k], qa, qb, o.frac)
         if fn is not None:
             q_out = quat_normalize(fn(o.t_ns))  # exact at any stamp
-        else:
-            # a stamp inside an interval: the gimbal turns about a fixed axis there
-            q_out = np.where((o.frac == 1.0)[:, None], qb, slerp(qa, qb, o.frac))
         dt_s = (t[k + 1] - t[k]) / NS
-        w_v, f_v = unrotate_increments(dth[k], dv[k], qa, qb)
+        w_v, f_v = dth_v, dv_v
         if self.block:
             rot_n_imu = o.rot_n_b
             rot_n_vehicle = vehicle_attitude(o.rot_n_b, q_out)

@@ -47,7 +47,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rins_msgs.msg import FlowAck, GimbalState, NavError
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix
@@ -57,9 +56,9 @@ from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Key, Section
 from rins_common.errors import UserError
-from rins_common.ros_params import (ACK_QOS, CLOCK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
-                                     reject_undeclared, run_node)
-from rins_common.rotation import quat_rotate
+from rins_common.ros_params import (ACK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
+                                     reject_undeclared, run_node, use_sim_clock)
+from rins_common.rotation import IDENTITY, quat_rotate
 from rins_common.units import DEG, NS
 
 from . import outputs
@@ -90,7 +89,7 @@ def _stamp_ns(header) -> int:
 def fill(msg: Any, fields: Mapping[str, Any]) -> Any:
     """Set the fields of a ROS message from a nested dict of :mod:`rins_ins.outputs`."""
     for key, value in fields.items():
-        if isinstance(value, Mapping):
+        if type(value) is dict:     # the outputs module's plain dicts (an ABC check costs)
             fill(getattr(msg, key), value)
         else:
             setattr(msg, key, value)
@@ -129,7 +128,6 @@ class InsNode(Node):
         reject_undeclared(self)
         self.config = InsConfig.from_dict(values, prefix="")
         self.site = _site.Site.from_dict(site_values, prefix="site")
-        self.set_parameters([Parameter("use_sim_time", value=True)])
         self.covariance_source = covariance_source
         if covariance_source is None:
             # The fix covariance comes from the sensor specification in the scenario
@@ -139,6 +137,7 @@ class InsNode(Node):
         self.sync = StreamSync(self.config)
         self.truth = TruthBuffer(self.config)
         self.nav = Navigator(self.site, self.config)
+        self._warm_up()
         self._consumed = 0            # IMU samples consumed (navigated or restart marks)
         self._acked = -1
         self._acked_ns = 0
@@ -160,7 +159,7 @@ class InsNode(Node):
                                      SAMPLE_QOS))
         self.create_subscription(NavSatFix, topics.TRUTH_FIX, self._on_truth_fix, SAMPLE_QOS)
         self.create_subscription(Odometry, topics.TRUTH_ODOM, self._on_truth_odom, SAMPLE_QOS)
-        self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock, CLOCK_QOS)
+        use_sim_clock(self, self._on_clock)
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._ready_timer = self.create_timer(READY_ACK_PERIOD_S, self._ready_ack, clock=steady)
@@ -171,6 +170,18 @@ class InsNode(Node):
             f"nav_frame {self.config.nav_frame}, vertical {self.config.vertical}, outputs at "
             f"{self.config.output_rate_hz:g} Hz; site {self.site.latitude_deg:g} deg, "
             f"{self.site.longitude_deg:g} deg, {self.site.height_m:g} m")
+
+    def _warm_up(self) -> None:
+        """Navigate two samples on a throwaway navigator before the first ready ack.
+
+        numba loads a kernel from its disk cache (or compiles it) on the first call: 0.3 s
+        here, which would stall the first outputs of a paced run; the orchestrator starts
+        the clock only after the ready acks, so this costs no simulated time.
+        """
+        period_ns = int(round(NS / self.config.output_rate_hz))
+        t_ns = np.array([0, period_ns // 2, period_ns], dtype=np.int64)
+        Navigator(self.site, self.config).update(t_ns, np.zeros((2, 3)), np.zeros((2, 3)),
+                                                 np.tile(IDENTITY, (2, 1)))
 
     @property
     def consumed(self) -> int:
@@ -238,6 +249,11 @@ class InsNode(Node):
         self._ack_pub.publish(ack)
 
     def _ack(self) -> None:
+        # an ack that says nothing new is not sent: every message costs each process it
+        # wakes about 0.25 ms of CPU here (a clock step without new samples, or the clock
+        # message arriving after the step's samples were already acknowledged)
+        if (self._consumed, self.sync.newest_released_ns) == (self._acked, self._acked_ns):
+            return
         self._send_ack(self.sync.newest_released_ns, self._consumed)
         self._acked = self._consumed
         self._acked_ns = self.sync.newest_released_ns
@@ -296,10 +312,7 @@ class InsNode(Node):
         if len(sol) == 0:
             return
         events = self.sync.take_events()
-        pos_enu = outputs.local_enu_m(sol.lat_rad, sol.lon_rad, sol.height_m, self.site.lat_rad,
-                                      self.site.lon_rad, self.site.height_m)
-        w_nv = outputs.omega_nv_v(sol.lat_rad, sol.height_m, sol.vel_n, sol.rot_n_vehicle,
-                                  sol.omega_iv_v)
+        pos_enu = w_nv = None
         start = 0
         for m in range(len(sol)):
             t = int(sol.t_ns[m])
@@ -313,6 +326,12 @@ class InsNode(Node):
             fix = outputs.fix_fields(t, sol.lat_rad[m], sol.lon_rad[m], sol.height_m[m],
                                      *(cov if cov is not None else ()))
             self._fix_pub.publish(fill(NavSatFix(), fix))
+            if pos_enu is None:     # after the first fix: it is what latency is measured on
+                pos_enu = outputs.local_enu_m(sol.lat_rad, sol.lon_rad, sol.height_m,
+                                              self.site.lat_rad, self.site.lon_rad,
+                                              self.site.height_m)
+                w_nv = outputs.omega_nv_v(sol.lat_rad, sol.height_m, sol.vel_n,
+                                          sol.rot_n_vehicle, sol.omega_iv_v)
             self._odom_pub.publish(fill(Odometry(), outputs.odom_fields(
                 t, pos_enu[m], sol.vel_n[m], sol.rot_n_vehicle[m], w_nv[m])))
             self._imu_pub.publish(fill(Imu(), outputs.imu_fields(

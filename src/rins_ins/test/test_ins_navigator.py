@@ -6,7 +6,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from rins_common import earth
-from rins_common.rotation import IDENTITY, quat_conj, quat_mul, quat_rotate, quat_to_rotvec
+from rins_common.rotation import (IDENTITY, quat_conj, quat_from_rotvec, quat_mul, quat_rotate,
+                                  quat_to_rotvec)
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
 from rins_imu_sim.truth import Truth, earth_rate_vehicle, specific_force_vehicle
@@ -50,6 +51,40 @@ def test_first_order_unrotation_error_is_what_the_sinc_factor_removes():
     naive = quat_rotate(q_mid, dv)
     turn_rad = 12.0 * np.pi / 180.0 * 0.01
     assert_allclose((dv_v - naive)[:, 2] / dv_v[:, 2], turn_rad ** 2 / 24.0, rtol=1e-3)
+
+
+def test_compiled_unrotation_equals_the_vectorised_formula():
+    # (U2) written with the array rotation functions, independently of the compiled
+    # per-interval kernel: random gimbal intervals up to 60 deg (beyond any real step)
+    rng = np.random.default_rng(7)
+    n = 500
+    qa = quat_from_rotvec(rng.normal(size=(n, 3)))
+    qa = qa * np.where(qa[:, 3:] < 0, -1.0, 1.0)
+    r = rng.normal(size=(n, 3))
+    r *= rng.uniform(0.0, np.pi / 3, size=(n, 1)) / np.linalg.norm(r, axis=1, keepdims=True)
+    r[:50] = 0.0                                           # stops: no gimbal motion at all
+    qb = quat_mul(qa, quat_from_rotvec(r))
+    dth, dv = rng.normal(size=(n, 3)) * 1e-3, rng.normal(size=(n, 3)) * 0.1
+    frac = rng.uniform(0.0, 1.0, size=n)
+    frac[::7] = 1.0
+    q_mid = quat_mul(qa, quat_from_rotvec(0.5 * r))
+    ang = np.linalg.norm(r, axis=1)
+    axis = quat_rotate(q_mid, r / np.where(ang > 0, ang, 1.0)[:, None])
+    sinc = np.sinc(ang / (2 * np.pi))[:, None]
+
+    def mean_corrected(v):
+        par = axis * np.sum(axis * v, axis=1, keepdims=True)
+        return par + (v - par) / sinc
+
+    want_dth = mean_corrected(quat_rotate(q_mid, dth - r))
+    want_dv = mean_corrected(quat_rotate(q_mid, dv))
+    got_dth, got_dv, got_q = unrotate_increments(dth, dv, qa, qb, frac)
+    # rounding of a handful of unit-quaternion products: a few 1e-16 of |dtheta - r| <= 1.1
+    assert_allclose(got_dth, want_dth, rtol=0, atol=2e-15)
+    assert_allclose(got_dv, want_dv, rtol=0, atol=1e-15)
+    want_q = np.where((frac == 1.0)[:, None], qb, slerp(qa, qb, frac))
+    assert_allclose(got_q, want_q, rtol=0, atol=1e-15)
+    assert_allclose(unrotate_increments(dth, dv, qa, qb)[0], got_dth, rtol=0, atol=0)
 
 
 def test_vehicle_attitude_un_rotates_the_block():

@@ -32,7 +32,8 @@ from rins_imu_sim.truth import Truth, earth_rate_vehicle  # noqa: E402
 from rins_ins import outputs  # noqa: E402
 from rins_ins.config import InsConfig  # noqa: E402
 from rins_ins.navigator import Navigator  # noqa: E402
-from rins_ins.node import ACK_QOS, CLOCK_QOS, SAMPLE_QOS, InsNode  # noqa: E402
+from rins_common.ros_params import CLOCK_QOS  # noqa: E402
+from rins_ins.node import ACK_QOS, SAMPLE_QOS, InsNode  # noqa: E402
 from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
 from rins_turntable.schedule import yuan16  # noqa: E402
 

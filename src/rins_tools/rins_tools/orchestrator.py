@@ -53,6 +53,7 @@ from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import NS
 
 from . import bag as B
+from .recorder import PACED_NICE
 
 # ---------------------------------------------------------------------------- constants
 #: Wall seconds allowed for every node to start and connect.
@@ -918,6 +919,8 @@ def execute(s: Session) -> int:
                         "--custom", f"rins.mode={s.mode}", "--custom", f"rins.scenario={scn.name}"]
             for t in required:
                 rec_args += ["--require", t]
+            if s.speed is not None:
+                rec_args += ["--nice", str(PACED_NICE)]
             children.append((RECORDER, node_command(RECORDER, rec_args)))
         consumers = [spec.ack_name for spec, _ in children if spec.kind == "consumer"]
         producers = {spec.ack_name: len(consumers) for spec, _ in children

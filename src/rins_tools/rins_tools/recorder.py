@@ -3,7 +3,7 @@
 Console script ``recorder`` (``install/rins_tools/lib/rins_tools/recorder``)::
 
     recorder --bag DIR [--scenario-file FILE] [--require TOPIC ...] [--name NAME]
-             [--ros-args ...]
+             [--nice N] [--ros-args ...]
 
 * Raw (serialized) subscriptions to every topic of :data:`rins_tools.bag.TOPICS` except
   flow-control traffic, plus any other ``/rins/...`` topic that appears later; the CDR
@@ -18,6 +18,10 @@ Console script ``recorder`` (``install/rins_tools/lib/rins_tools/recorder``)::
   and on every ``/clock`` step.
 * The pending chunk is flushed to disk every second (wall), so a bag whose recorder is
   killed can be recovered up to then (``rins_tools.bag.recover``).
+* ``--nice N``: lower its own CPU priority by N. The orchestrator passes
+  :data:`PACED_NICE` at a paced ``--speed``: the recorder is not on the path from an IMU
+  stamp to the INS output (flow control keeps it lossless however late it runs), so on
+  a machine with fewer cores than processes the nodes of that path go first.
 * SIGINT/SIGTERM: drain (keep receiving until nothing arrived for 0.3 s, at most 5 s),
   close the bag (index, metadata.yaml with ``custom_data`` rins.*), exit 0. A failing
   publisher does not stop it: it records whatever keeps arriving.
@@ -51,6 +55,9 @@ DRAIN_MAX_S = 5.0
 #: Wall seconds between ready acks, and between looks for new topics.
 READY_PERIOD_S = 0.2
 DISCOVER_PERIOD_S = 1.0
+#: ``--nice`` the orchestrator gives the recorder at a paced ``--speed`` (not at max,
+#: where it is as much on the critical path as any node).
+PACED_NICE = 10
 
 
 def ros_message_class(msgtype: str) -> Any:
@@ -220,6 +227,8 @@ def _parse(argv: Sequence[str]) -> argparse.Namespace:
     p.add_argument("--require", action="append", default=[], metavar="TOPIC",
                    help="topic that must have a publisher before the ready ack (repeatable)")
     p.add_argument("--name", default=NODE_NAME, help="node name (and flow-ack name)")
+    p.add_argument("--nice", type=int, default=0, choices=range(0, 20), metavar="N",
+                   help="lower the recorder's CPU priority by N (0-19; default 0)")
     p.add_argument("--custom", action="append", default=[], metavar="KEY=VALUE",
                    help="custom_data entry of metadata.yaml (repeatable)")
     return p.parse_args(list(argv))
@@ -247,6 +256,8 @@ def main(args: Sequence[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     custom = dict(item.split("=", 1) for item in opts.custom if "=" in item)
+    if opts.nice:
+        os.nice(opts.nice)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     context = rclpy.get_default_context()
     rec: Recorder | None = None

@@ -30,15 +30,14 @@ import numpy as np
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rins_msgs.msg import FlowAck, GimbalState
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from rins_common import topics
 from rins_common.config import Key, Section
-from rins_common.ros_params import (ACK_QOS, CLOCK_QOS, SAMPLE_QOS, declare_section,
-                                     reject_undeclared, run_node)
+from rins_common.ros_params import (ACK_QOS, SAMPLE_QOS, declare_section, reject_undeclared,
+                                     run_node, use_sim_clock)
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import NS
 
@@ -87,18 +86,15 @@ class TurntableNode(Node):
         self.schedule = self.config.schedule()
         self.encoder = self.config.encoder_model()
         self.rate_hz = self.config.publish_rate(rate)
-        # stamps come from the sample numbers, never from the node's clock; sim time only
-        # keeps the node's own clock (logging) consistent with the graph
-        self.set_parameters([Parameter("use_sim_time", value=True)])
-
         self._next_k = 1          # next sample number to publish
         self._published = 0
         self._started = False
         self._state_pub = self.create_publisher(GimbalState, topics.GIMBAL_STATE, SAMPLE_QOS)
         self._joint_pub = self.create_publisher(JointState, topics.GIMBAL_JOINTS, SAMPLE_QOS)
         self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
-        self._clock_sub = self.create_subscription(ClockMsg, topics.CLOCK, self._on_clock,
-                                                   CLOCK_QOS)
+        # stamps come from the sample numbers, never from the node's clock; sim time only
+        # keeps the node's own clock (logging) consistent with the graph
+        self._clock_sub = use_sim_clock(self, self._on_clock)
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self._ack_timer = self.create_timer(READY_ACK_PERIOD_S, self._ready_ack,
                                             clock=Clock(clock_type=ClockType.STEADY_TIME))

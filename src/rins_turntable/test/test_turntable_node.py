@@ -24,7 +24,8 @@ from rins_common import topics  # noqa: E402
 from rins_common.errors import UserError  # noqa: E402
 from rins_common.units import NS  # noqa: E402
 from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
-from rins_turntable.node import ACK_QOS, CLOCK_QOS, SAMPLE_QOS, TurntableNode  # noqa: E402
+from rins_common.ros_params import CLOCK_QOS  # noqa: E402
+from rins_turntable.node import ACK_QOS, SAMPLE_QOS, TurntableNode  # noqa: E402
 from rins_turntable.schedule import yuan16  # noqa: E402
 
 pytestmark = pytest.mark.ros
