@@ -9,6 +9,7 @@ ROS parameters file may nest them exactly like the scenario YAML.
 """
 from __future__ import annotations
 
+import gc
 import math
 from typing import Any
 
@@ -173,6 +174,15 @@ def use_sim_clock(node: Node, on_clock) -> Any:
     return node.create_subscription(ClockMsg, topics.CLOCK, callback, CLOCK_QOS)
 
 
+def freeze_heap() -> None:
+    """Call once start-up is done: what exists then (modules, the node, its kernels) lives
+    for the whole run, so it is moved out of the cyclic garbage collector's sight and a
+    full collection during the run costs microseconds instead of milliseconds (it was a
+    latency spike at a paced ``--speed``: bench/bench_graph.py)."""
+    gc.collect()
+    gc.freeze()
+
+
 def spin(node) -> None:
     """Spin ``node`` until its context shuts down (SIGINT/SIGTERM), on rclpy's
     EventsExecutor: about 14-35 us per received message here against 110-145 us for the
@@ -218,6 +228,7 @@ def run_node(make_node, name: str, schema: Section, args: list[str] | None = Non
     node = None
     try:
         node = make_node()
+        freeze_heap()
         spin(node)
     except UserError as exc:
         get_logger(name).error(str(exc))

@@ -665,7 +665,10 @@ class Graph:
                 return False
 
     def _drive(self, executor: Any, signals: Signals) -> None:
+        from rins_common.ros_params import freeze_heap
+
         flow = self.flow
+        freeze_heap()
         now = time.monotonic()
         flow.start(now)
         self._publish_clock(0)

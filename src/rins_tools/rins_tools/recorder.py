@@ -14,8 +14,9 @@ Console script ``recorder`` (``install/rins_tools/lib/rins_tools/recorder``)::
 * Flow control, consumer side (see ``rins_common.topics``): a ready ack
   (``stamp_ns = -1``) every 0.2 s wall until the first IMU sample, sent only once every
   ``--require`` topic has a matched publisher (nothing is published into the void); then
-  an ack with the newest IMU stamp and the IMU count every ``ACK_EVERY_SAMPLES`` samples
-  and on every ``/clock`` step.
+  an ack with the newest IMU stamp and the IMU count every ``ACK_EVERY_SAMPLES`` samples,
+  when the newest sample the clock released is in, and on a ``/clock`` step while samples
+  are unacknowledged (never an ack repeating the previous one).
 * The pending chunk is flushed to disk every second (wall), so a bag whose recorder is
   killed can be recovered up to then (``rins_tools.bag.recover``).
 * ``--nice N``: lower its own CPU priority by N. The orchestrator passes
@@ -168,7 +169,9 @@ class Recorder:
                 if self.first_clock_wall is None:
                     self.first_clock_wall = self.last_rx_wall
                 self.clock_ns = max(self.clock_ns, t_ns)
-                if self.imu_count:
+                # only with samples not yet acknowledged: an ack repeating the last one
+                # would cost the orchestrator a wake-up for nothing
+                if self.imu_count and self.since_ack:
                     self.ack()
             return on_clock
         if B.has_stamp(msgtype):
@@ -240,6 +243,8 @@ def main(args: Sequence[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
+    from rins_common.ros_params import freeze_heap
+
     argv = list(sys.argv if args is None else args)
     opts = _parse(remove_ros_args(argv)[1:])
     stop = {"signal": 0}
@@ -268,6 +273,7 @@ def main(args: Sequence[str] | None = None) -> int:
         except UserError as exc:
             print(f"recorder: {exc}", file=sys.stderr)
             return 2
+        freeze_heap()
         return _run(rec, context, stop)
     finally:
         if rec is not None:
