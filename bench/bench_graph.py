@@ -4,6 +4,7 @@
 Run inside the rins environment (after ``./rins`` has set itself up)::
 
     source install/setup.bash && .venv/bin/python bench/bench_graph.py [--quick] [--default]
+        [--latency-only] [--hops] [--latency-output-hz HZ ...]
 
 Targets (issue 6), on this 2-core machine:
 
@@ -16,6 +17,11 @@ Targets (issue 6), on this 2-core machine:
   arrival of ``/clock = t_k`` (the moment simulated time reaches the stamp) and of
   ``/rins/ins/fix`` stamped ``t_k``; latency = the difference (same observer, same
   clock, its own delay cancels to first order).
+
+``--hops`` splits the latency into its legs as the observer sees them (``/clock`` ->
+IMU sample, ``/clock`` -> gimbal sample, the later of the two -> INS fix); the observer
+then also takes both sample topics, which loads the machine a little more, so the
+headline latency is measured without it.
 
 Where the time goes: the CPU seconds of every process of the run (from /proc, sampled
 while it runs) divided by the IMU samples, so the per-sample cost of each node is shown.

@@ -72,6 +72,16 @@ def sample_counts(rate_hz: float, t_ns: NDArray) -> NDArray:
     return k
 
 
+def stamp_ns(rate_hz: float, k: int) -> int:
+    """Stamp ``t_k`` [ns] of one sample number, in plain integers (the same value as
+    :func:`stamps_of`; per-sample callers avoid numpy's overhead on one element)."""
+    r = float(rate_hz)
+    if r.is_integer():
+        ri = int(r)
+        return (int(k) * NS + ri // 2) // ri
+    return int(np.round(int(k) * (NS / r)))
+
+
 def sample_index(rate_hz: float, t_ns: int) -> int:
     """Largest sample number ``k`` with ``t_k <= t_ns`` (0 before the first sample).
 
@@ -79,13 +89,13 @@ def sample_index(rate_hz: float, t_ns: int) -> int:
     """
     if t_ns < 0:
         return -1
-    k = int(np.floor(t_ns * float(rate_hz) / NS)) + 1
+    k = int(t_ns * float(rate_hz) // NS) + 1
     # correct the float estimate against the exact stamps (at most one step off)
-    while int(sample_times_ns(rate_hz, k, k + 1)[0]) > t_ns:
+    while k > 0 and stamp_ns(rate_hz, k) > t_ns:
         k -= 1
-    while int(sample_times_ns(rate_hz, k + 1, k + 2)[0]) <= t_ns:
+    while stamp_ns(rate_hz, k + 1) <= t_ns:
         k += 1
     return k
 
 
-__all__ = ["sample_times_ns", "sample_index"]
+__all__ = ["sample_times_ns", "stamps_of", "stamp_ns", "sample_index", "sample_counts"]

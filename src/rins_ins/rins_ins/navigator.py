@@ -333,11 +333,23 @@ class Navigator:
                            sample=k)
 
 
-def _empty_solution() -> NavSolution:
+def _make_empty_solution() -> NavSolution:
     z1, z3, z4 = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4))
-    return NavSolution(t_ns=np.zeros(0, dtype=np.int64), lat_rad=z1, lon_rad=z1, height_m=z1,
-                       vel_n=z3, rot_n_vehicle=z4, rot_n_imu=z4, rot_vehicle_imu=z4,
-                       omega_iv_v=z3, f_v=z3, sample=np.zeros(0, dtype=np.int64))
+    zi = np.zeros(0, dtype=np.int64)
+    for a in (z1, z3, z4, zi):
+        a.flags.writeable = False
+    return NavSolution(t_ns=zi, lat_rad=z1, lon_rad=z1, height_m=z1, vel_n=z3,
+                       rot_n_vehicle=z4, rot_n_imu=z4, rot_vehicle_imu=z4, omega_iv_v=z3,
+                       f_v=z3, sample=zi)
+
+
+#: The solution of a chunk without an output stamp (most calls of the node): one shared,
+#: read-only instance.
+_EMPTY = _make_empty_solution()
+
+
+def _empty_solution() -> NavSolution:
+    return _EMPTY
 
 
 __all__ = ["Navigator", "NavSolution", "GimbalSource", "vehicle_attitude",

@@ -72,7 +72,7 @@ from rins_common.rotation import (IDENTITY, qmul_s, qnormalize_s, qrotate_s, qro
                                   quat_from_rotvec, quat_mul)
 from rins_common.site import Site
 from rins_common.units import ARCSEC, NS
-from rins_common.timing import sample_times_ns
+from rins_common.timing import sample_index, sample_times_ns
 
 from .config import InsConfig
 
@@ -190,10 +190,10 @@ def output_times_ns(rate_hz: float, t0_ns: int, t1_ns: int) -> NDArray:
     """
     if t1_ns <= t0_ns:
         return np.zeros(0, dtype=np.int64)
-    j0 = max(1, int(np.floor(t0_ns * rate_hz / NS)) - 1)
-    j1 = int(np.ceil(t1_ns * rate_hz / NS)) + 2
-    t = sample_times_ns(rate_hz, j0, j1)
-    return t[(t > t0_ns) & (t <= t1_ns)]
+    # integer index arithmetic first: most chunks of the node (one sample) hold no output
+    j0 = max(0, sample_index(rate_hz, t0_ns)) + 1
+    j1 = sample_index(rate_hz, t1_ns) + 1
+    return sample_times_ns(rate_hz, j0, j1) if j1 > j0 else np.zeros(0, dtype=np.int64)
 
 
 @njit
@@ -444,7 +444,7 @@ class Strapdown:
                              f"{t.shape}, {dth.shape}, {dv.shape}")
         if int(t[0]) != self._t_ns:
             raise ValueError(f"t_ns[0] = {int(t[0])} is not the state time {self._t_ns}")
-        if n and np.any(np.diff(t) <= 0):
+        if n and (t[1] <= t[0] if n == 1 else np.any(np.diff(t) <= 0)):
             raise ValueError("t_ns must be strictly increasing")
         if out_t_ns is None:
             out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))

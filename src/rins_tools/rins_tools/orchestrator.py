@@ -49,7 +49,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from rins_common import topics as T
-from rins_common.timing import sample_index, sample_times_ns
+from rins_common.timing import sample_index, stamp_ns
 from rins_common.units import NS
 
 from . import bag as B
@@ -252,7 +252,6 @@ class FlowControl:
                  ) -> None:
         self.end_ns = int(end_ns)
         self.rate = float(imu_rate_hz)
-        self._ri = int(self.rate) if self.rate.is_integer() else 0
         self.last_imu_ns = int(last_imu_ns)
         self.window_ns = max(1, int(window_ns))
         self.speed = speed
@@ -325,24 +324,15 @@ class FlowControl:
             return self.end_ns
         return max(0, self.slowest()[1]) + self.window_ns
 
-    # -- the IMU grid, in plain integers (the clock loop calls these thousands of times a
-    # second; the same values as rins_common.timing, which they defer to for odd rates)
+    # -- the IMU grid (the clock loop calls these thousands of times a second: the
+    # plain-integer forms of rins_common.timing)
     def _t(self, k: int) -> int:
         """Stamp t_k [ns]."""
-        if self._ri:
-            return (k * NS + self._ri // 2) // self._ri
-        return int(sample_times_ns(self.rate, k, k + 1)[0])
+        return stamp_ns(self.rate, k)
 
     def _k(self, t_ns: int) -> int:
         """Largest k with t_k <= t_ns (0 before the first sample)."""
-        if not self._ri:
-            return sample_index(self.rate, t_ns)
-        k = (t_ns * self._ri) // NS + 1
-        while k > 0 and self._t(k) > t_ns:
-            k -= 1
-        while self._t(k + 1) <= t_ns:
-            k += 1
-        return k
+        return sample_index(self.rate, t_ns)
 
     def _paced_ns(self, wall: float) -> int:
         assert self.w0 is not None and self.speed is not None
