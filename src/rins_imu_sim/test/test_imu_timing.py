@@ -4,6 +4,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
+from rins_common.timing import stamp_ns
 from rins_imu_sim.timing import sample_index, sample_times_ns
 
 
@@ -18,6 +19,8 @@ def test_stamps_equal_exact_rational_rounding(rate):
     ks = list(range(0, 50)) + [10**6 + 1, 10**8 + 7, 86400 * 2000 * 14]
     got = [int(sample_times_ns(rate, k, k + 1)[0]) for k in ks]
     assert got == [_exact(rate, k) for k in ks]
+    # the plain-integer form of one stamp (per-sample callers) is the same number
+    assert [stamp_ns(rate, k) for k in ks] == got
 
 
 @pytest.mark.parametrize("rate", [100.0, 33.3, 7.0])
@@ -37,14 +40,17 @@ def test_non_integer_rate_is_within_half_a_nanosecond():
     assert max(abs(Fraction(int(a)) - b) for a, b in zip(t, exact)) <= Fraction(1, 2)
 
 
-def test_sample_index_finds_the_last_released_sample():
-    rate = 7.0
+@pytest.mark.parametrize("rate", [7.0, 200.0, 33.3])
+def test_sample_index_finds_the_last_released_sample(rate):
     t = sample_times_ns(rate, 0, 100)
     for k in range(1, 99):
         assert sample_index(rate, int(t[k])) == k
         assert sample_index(rate, int(t[k]) - 1) == k - 1
     assert sample_index(rate, 0) == 0
     assert sample_index(rate, -5) == -1
+    k = 86400 * 14 * int(rate)          # two weeks in: the float estimate is still corrected
+    t_k = stamp_ns(rate, k)
+    assert sample_index(rate, t_k) == k and sample_index(rate, t_k - 1) == k - 1
 
 
 def test_bad_arguments():

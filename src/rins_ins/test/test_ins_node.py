@@ -209,6 +209,9 @@ def test_node_navigates_publishes_and_acknowledges(ctx):
     counts = [a.count for a in acks]
     assert counts == sorted(counts) and counts[-1] == len(t) - 1
     assert max(np.diff([0] + counts)) <= topics.ACK_EVERY_SAMPLES + RATE_HZ
+    # every ack says something new (the clock messages alone release nothing here)
+    pairs = [(a.stamp_ns, a.count) for a in acks]
+    assert len(set(pairs)) == len(pairs)
     assert got["diag"] and got["diag"][-1].status[0].name.startswith("ins")
 
 

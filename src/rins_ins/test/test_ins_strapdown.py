@@ -299,6 +299,9 @@ def test_output_stamps_are_the_truth_stamps():
     t = output_times_ns(3.0, 0, 10 * 10**9)
     assert_array_equal(t, sample_times_ns(3.0, 1, 31))
     assert_array_equal(output_times_ns(3.0, int(t[4]), int(t[9])), t[5:10])
+    # a chunk between two output stamps holds none; one ending on a stamp holds it
+    assert output_times_ns(3.0, int(t[4]), int(t[5]) - 1).size == 0
+    assert_array_equal(output_times_ns(3.0, int(t[5]) - 1, int(t[5])), t[5:6])
 
 
 def test_update_rejects_a_time_that_is_not_the_state_time():
