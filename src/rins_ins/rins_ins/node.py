@@ -140,6 +140,7 @@ class InsNode(Node):
         self._warm_up()
         self._consumed = 0            # IMU samples consumed (navigated or restart marks)
         self._acked = -1
+        self._clock_ns = -1           # newest /clock seen
         self._acked_ns = 0
         self._ack_lag_ns = int(topics.FLOW_WINDOW_S * NS) // 4
         self._status = 0              # flags of the samples since the last output
@@ -222,9 +223,13 @@ class InsNode(Node):
 
     def _on_clock(self, msg: ClockMsg) -> None:
         now = msg.clock.sec * NS + msg.clock.nanosec
+        # the same clock again is the orchestrator re-sending it because it misses an
+        # ack: answer even if this side has nothing new
+        repeat = now == self._clock_ns
+        self._clock_ns = now
         self.sync.advance(now)
         self._process()
-        self._ack()
+        self._ack(force=repeat)
 
     # -- flow control ---------------------------------------------------------------------
     def _ready_ack(self) -> None:
@@ -248,11 +253,12 @@ class InsNode(Node):
         ack.count = int(count)
         self._ack_pub.publish(ack)
 
-    def _ack(self) -> None:
-        # an ack that says nothing new is not sent: every message costs each process it
-        # wakes about 0.25 ms of CPU here (a clock step without new samples, or the clock
-        # message arriving after the step's samples were already acknowledged)
-        if (self._consumed, self.sync.newest_released_ns) == (self._acked, self._acked_ns):
+    def _ack(self, force: bool = False) -> None:
+        # an ack that says nothing new is not sent (unless asked for): every message costs
+        # each process it wakes about 0.25 ms of CPU here (a clock step without new
+        # samples, or the clock arriving after the step's samples were acknowledged)
+        if not force and (self._consumed, self.sync.newest_released_ns) == (
+                self._acked, self._acked_ns):
             return
         self._send_ack(self.sync.newest_released_ns, self._consumed)
         self._acked = self._consumed

@@ -122,7 +122,7 @@ def make_stream(n: int, gyro_bias_x_deg_h: float = 0.0):
     return t, dth / dt, dv / dt, SCHED.state(t[1:])
 
 
-def run_node(ctx, seconds: int, feed_kwargs=None, truth=True, params=()):
+def run_node(ctx, seconds: int, feed_kwargs=None, truth=True, params=(), poke=False):
     node = InsNode(context=ctx, parameter_overrides=list(params))
     probe = Probe(ctx)
     ex = SingleThreadedExecutor(context=ctx)
@@ -162,6 +162,14 @@ def run_node(ctx, seconds: int, feed_kwargs=None, truth=True, params=()):
             {k: len(v) for k, v in probe.got.items()}, node.consumed,
             [(a.stamp_ns, a.count) for a in probe.got["ack"]][-3:])
         spin_until(ex, lambda: False, timeout_s=0.3)
+        if poke:
+            # the orchestrator re-sends a clock when it misses an ack: it gets one, though
+            # nothing is new
+            before = len(probe.got["ack"])
+            probe.publish_clock(seconds * NS + NS)
+            assert spin_until(ex, lambda: len(probe.got["ack"]) > before)
+            last = probe.got["ack"][-1]
+            assert (last.stamp_ns, last.count) == (int(t[-1]), n)
     finally:
         ex.shutdown()
         node.destroy_node()
@@ -216,7 +224,8 @@ def test_node_navigates_publishes_and_acknowledges(ctx):
 
 
 def test_node_flags_faults_and_missing_truth(ctx):
-    got, _ = run_node(ctx, 3, feed_kwargs={"skip_gimbal": [25], "dup_imu": [47]}, truth=False)
+    got, _ = run_node(ctx, 3, feed_kwargs={"skip_gimbal": [25], "dup_imu": [47]}, truth=False,
+                      poke=True)
     e = got["error"]
     assert len(e) == 3
     st = [m.status for m in e]

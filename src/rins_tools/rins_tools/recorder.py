@@ -15,8 +15,9 @@ Console script ``recorder`` (``install/rins_tools/lib/rins_tools/recorder``)::
   (``stamp_ns = -1``) every 0.2 s wall until the first IMU sample, sent only once every
   ``--require`` topic has a matched publisher (nothing is published into the void); then
   an ack with the newest IMU stamp and the IMU count every ``ACK_EVERY_SAMPLES`` samples,
-  when the newest sample the clock released is in, and on a ``/clock`` step while samples
-  are unacknowledged (never an ack repeating the previous one).
+  when the newest sample the clock released is in, on a ``/clock`` step while samples are
+  unacknowledged, and on a re-sent ``/clock`` (the same value again: the orchestrator
+  misses an ack).
 * The pending chunk is flushed to disk every second (wall), so a bag whose recorder is
   killed can be recovered up to then (``rins_tools.bag.recover``).
 * ``--nice N``: lower its own CPU priority by N. The orchestrator passes
@@ -168,10 +169,12 @@ class Recorder:
                 self.last_rx_wall = time.monotonic()
                 if self.first_clock_wall is None:
                     self.first_clock_wall = self.last_rx_wall
+                # the same clock again: the orchestrator re-sends it because it misses
+                # an ack, so answer; otherwise only with samples not yet acknowledged (an
+                # ack repeating the last one costs the orchestrator a wake-up for nothing)
+                repeat = t_ns == self.clock_ns
                 self.clock_ns = max(self.clock_ns, t_ns)
-                # only with samples not yet acknowledged: an ack repeating the last one
-                # would cost the orchestrator a wake-up for nothing
-                if self.imu_count and self.since_ack:
+                if self.imu_count and (self.since_ack or repeat):
                     self.ack()
             return on_clock
         if B.has_stamp(msgtype):
