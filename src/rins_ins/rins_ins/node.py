@@ -25,8 +25,10 @@ KEEP_LAST ``SAMPLE_QUEUE_DEPTH``, VOLATILE):
 * ``/rins/flow/ack`` (rins_msgs/FlowAck, RELIABLE, depth 1000): the consumer side of the
   flow control: ``stamp_ns = -1, count = 0`` every 0.2 s of wall time until the first
   IMU sample is consumed, then ``stamp_ns`` = the newest consumed IMU stamp and
-  ``count`` = samples consumed, at least every ``ACK_EVERY_SAMPLES`` samples and on
-  each ``/clock`` message.
+  ``count`` = samples consumed, at least every ``ACK_EVERY_SAMPLES`` samples, as soon as
+  the last sample a clock step released is in, on a ``/clock`` that finds samples not yet
+  acknowledged and on a re-sent ``/clock``; never an ack repeating the previous one
+  otherwise.
 
 Samples are navigated in batches (every ``ACK_EVERY_SAMPLES`` released samples and on
 each clock step) through the compiled core (:class:`rins_ins.navigator.Navigator`);

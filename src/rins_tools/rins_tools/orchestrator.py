@@ -65,9 +65,9 @@ MIN_TICK_WALL_S = 0.004
 #: Polling period of the children [s] (a dead node is noticed within this).
 POLL_S = 0.1
 #: Re-publish the clock after this many wall seconds without an ack while the window is
-#: full or the end is reached. Consumers ack on every /clock message; a consumer that
-#: acks only every ACK_EVERY_SAMPLES samples would otherwise never report a window
-#: smaller than that (a low IMU rate).
+#: full or the end is reached. Consumers answer a re-sent /clock (the same value again)
+#: even with nothing new; a consumer that acks only every ACK_EVERY_SAMPLES samples
+#: would otherwise never report a window smaller than that (a low IMU rate).
 POKE_S = 0.003
 #: Longest gap between two re-sent clocks while nothing answers [s].
 POKE_MAX_S = 0.25
