@@ -144,10 +144,36 @@ def _resolve(command: str) -> Callable[[argparse.Namespace], int] | None:
     return func
 
 
+def _attach_negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """``--duration -5s`` as ``--duration=-5s``: argparse takes a value that starts with
+    ``-`` for an option and answers "expected one argument", which names neither the value
+    nor what is allowed; attached, the value reaches the option's own check, whose error
+    does. Only for options that take a value, and never for ``test`` (pytest's options)."""
+    if not argv or argv[0] == "test":
+        return argv
+    sub = _subparser(parser, argv[0])
+    takes_value = {o for a in sub._actions if a.option_strings and a.nargs != 0
+                   for o in a.option_strings}
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if tok in takes_value and len(nxt) > 1 and nxt[0] == "-" and (nxt[1].isdigit()
+                                                                      or nxt[1] == "."):
+            out.append(f"{tok}={nxt}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``./rins`` (and the ``rins`` console script)."""
     parser = build_parser()
-    args, extra = parser.parse_known_args(list(sys.argv[1:] if argv is None else argv))
+    argv = _attach_negative_values(parser, list(sys.argv[1:] if argv is None else argv))
+    args, extra = parser.parse_known_args(argv)
     if extra and args.command != "test":  # only `test` passes unknown options on (to pytest)
         _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     args.extra = extra

@@ -62,6 +62,17 @@ def _fake_command(monkeypatch, name, func):
     monkeypatch.setitem(sys.modules, module_name, module)
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--duration", "-5s"], "--duration: '-5s' is not a duration"),
+    (["run", "--speed", "-2"], "--speed: '-2' is not allowed"),
+])
+def test_a_negative_value_reaches_the_option_check(argv, message, capsys):
+    # with a space argparse would take "-5s" for an option ("expected one argument")
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"rins: error: {message}") and err.count("\n") == 1
+
+
 def test_dispatch_returns_the_command_status(monkeypatch):
     seen = {}
 
