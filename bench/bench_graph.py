@@ -218,7 +218,17 @@ def latency_case(duration_s: float, rate: float, output_hz: float, hops: bool = 
     if os.environ.get("RINS_BENCH_DUMP"):
         Path(os.environ["RINS_BENCH_DUMP"]).write_text(json.dumps(d))
     clock_at = dict((int(t), w) for t, w in d["clock"])
-    pairs = [(int(t), (w - clock_at[int(t)]) / 1e6) for t, w in d["out"] if int(t) in clock_at]
+    # the moment simulated time passed t: the first /clock >= t (a paced clock that wakes
+    # late jumps to the newest due stamp, so a stamp need not have a clock of its own)
+    c_t = np.array(sorted(clock_at), dtype=np.int64)
+    c_w = np.array([clock_at[t] for t in c_t], dtype=np.int64)
+    c_w = np.minimum.accumulate(c_w[::-1])[::-1]   # first arrival at or after t
+    released = {}
+    for t, _w in d["out"]:
+        i = int(np.searchsorted(c_t, int(t)))
+        if i < len(c_t):
+            released[int(t)] = int(c_w[i])
+    pairs = [(int(t), (w - released[int(t)]) / 1e6) for t, w in d["out"] if int(t) in released]
     lat = np.array([x for _t, x in pairs])
     # steady state: without the first WARMUP_S of simulated time (the nodes' compiled
     # kernels are built on their first call, which stalls the first outputs)

@@ -44,8 +44,12 @@ JOINT_INNER = "rins_inner"
 
 #: Reliable KEEP_LAST depth for sample topics: far deeper than the flow window.
 SAMPLE_QUEUE_DEPTH = 5000
-#: Reliable KEEP_LAST depth of /clock and of /rins/flow/ack.
-CLOCK_QUEUE_DEPTH = 100
+#: Reliable KEEP_LAST depth of /clock. A paced clock steps once per IMU sample, so a
+#: consumer a whole flow window behind (the recorder) may have as many clock messages
+#: waiting as samples: the same depth (100 would be 0.5 s at 200 Hz, less than the window).
+CLOCK_QUEUE_DEPTH = SAMPLE_QUEUE_DEPTH
+#: Reliable KEEP_LAST depth of /rins/flow/ack (at most about one ack per clock step and
+#: consumer: 800 in a 2 s window at 200 Hz).
 ACK_QUEUE_DEPTH = 1000
 #: Largest simulated time [s] the clock may run ahead of the slowest consumer.
 FLOW_WINDOW_S = 2.0

@@ -15,7 +15,7 @@ one error line, exit status 2.
 
 Topics (QoS from :mod:`rins_common.topics`):
 
-* subscribes ``/clock`` (RELIABLE, KEEP_LAST 100);
+* subscribes ``/clock`` (RELIABLE, KEEP_LAST 5000);
 * ``/rins/imu/data_raw`` (sensor_msgs/Imu, frame ``rins_imu``) at ``rate_hz``, stamped
   at the interval ends ``t_k = round(k * 1e9 / rate_hz)``, k >= 1:
   ``angular_velocity = dtheta_k / dt_k`` and ``linear_acceleration = dv_k / dt_k``, the

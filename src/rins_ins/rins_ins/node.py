@@ -16,7 +16,7 @@ KEEP_LAST ``SAMPLE_QUEUE_DEPTH``, VOLATILE):
 * subscribes ``/rins/imu/data_raw`` (sensor_msgs/Imu: interval means, multiplied by the
   stamp step to get the increments back), ``/rins/gimbal/state`` (rins_msgs/GimbalState:
   ``orientation`` = rot_vehicle_imu, ``omega_vb_imu``), ``/rins/truth/fix``,
-  ``/rins/truth/odom`` and ``/clock`` (RELIABLE, KEEP_LAST 100);
+  ``/rins/truth/odom`` and ``/clock`` (RELIABLE, KEEP_LAST 5000);
 * publishes at ``output_rate_hz`` (stamps ``t_j = round(j * 1e9 / rate)``):
   ``/rins/ins/fix`` (NavSatFix), ``/rins/ins/odom`` (Odometry), ``/rins/ins/imu`` (Imu,
   base_link, with orientation), ``/rins/ins/error`` (rins_msgs/NavError, once the truth

@@ -9,7 +9,7 @@ Parameters (read-only, declared with descriptors and ranges from
 
 Topics (QoS from :mod:`rins_common.topics`):
 
-* subscribes ``/clock`` (rosgraph_msgs/Clock, RELIABLE, KEEP_LAST 100);
+* subscribes ``/clock`` (rosgraph_msgs/Clock, RELIABLE, KEEP_LAST 5000);
 * publishes ``/rins/gimbal/state`` (rins_msgs/GimbalState) and
   ``/rins/gimbal/joint_states`` (sensor_msgs/JointState: ``rins_outer``, ``rins_inner``,
   position and velocity), RELIABLE, KEEP_LAST ``SAMPLE_QUEUE_DEPTH``, VOLATILE, stamped
