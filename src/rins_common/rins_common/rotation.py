@@ -87,11 +87,17 @@ def quat_to_dcm(q: ArrayLike) -> NDArray:
     """Direction cosine matrix of a unit quaternion, shape (..., 4) -> (..., 3, 3)."""
     q = np.asarray(q, dtype=float)
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=-2)
+    m = np.empty(q.shape[:-1] + (3, 3))     # filled in place: nested np.stack costs 3x
+    m[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    m[..., 0, 1] = 2 * (x * y - z * w)
+    m[..., 0, 2] = 2 * (x * z + y * w)
+    m[..., 1, 0] = 2 * (x * y + z * w)
+    m[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    m[..., 1, 2] = 2 * (y * z - x * w)
+    m[..., 2, 0] = 2 * (x * z - y * w)
+    m[..., 2, 1] = 2 * (y * z + x * w)
+    m[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return m
 
 
 def dcm_to_quat(mat: ArrayLike) -> NDArray:
@@ -130,10 +136,15 @@ def quat_rotate(q: ArrayLike, v: ArrayLike) -> NDArray:
     """Rotate vectors: ``q v q*``, shapes (..., 4), (..., 3) -> (..., 3)."""
     q = np.asarray(q, dtype=float)
     v = np.asarray(v, dtype=float)
-    u = q[..., :3]
-    w = q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    # t = 2 u x v, v + w t + u x t, written out (np.cross costs 10 us even on one row)
+    ux, uy, uz, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    tx = 2.0 * (uy * vz - uz * vy)
+    ty = 2.0 * (uz * vx - ux * vz)
+    tz = 2.0 * (ux * vy - uy * vx)
+    return np.stack(np.broadcast_arrays(vx + w * tx + (uy * tz - uz * ty),
+                                        vy + w * ty + (uz * tx - ux * tz),
+                                        vz + w * tz + (ux * ty - uy * tx)), axis=-1)
 
 
 def skew(v: ArrayLike) -> NDArray:

@@ -135,19 +135,24 @@ def nav_errors(lat_rad: ArrayLike, lon_rad: ArrayLike, height_m: ArrayLike, vel_
     d_rpy = _wrap(rpy - rpy_true)
     radial = np.hypot(north, east)
     shape = lat.shape
+
+    def full(x: ArrayLike) -> NDArray:
+        # an own float array of the stamps' shape (a copy when it already has it: cheap)
+        a = np.asarray(x, dtype=float)
+        return a.copy() if a.shape == shape else np.broadcast_to(a, shape).astype(float)
+
     return {
-        "lat_error_m": np.broadcast_to(north, shape).astype(float),
-        "lon_error_m": np.broadcast_to(east, shape).astype(float),
-        "height_error_m": np.broadcast_to(up, shape).astype(float),
-        "lat_error_arcsec": np.broadcast_to((lat - np.asarray(truth.lat_rad)) / ARCSEC,
-                                            shape).astype(float),
-        "lon_error_arcsec": np.broadcast_to(dlon / ARCSEC, shape).astype(float),
+        "lat_error_m": full(north),
+        "lon_error_m": full(east),
+        "height_error_m": full(up),
+        "lat_error_arcsec": full((lat - np.asarray(truth.lat_rad)) / ARCSEC),
+        "lon_error_arcsec": full(dlon / ARCSEC),
         "velocity_error_enu": np.asarray(vel_n, dtype=float) - np.asarray(truth.vel_n),
-        "roll_error_rad": np.broadcast_to(d_rpy[..., 0], shape).astype(float),
-        "pitch_error_rad": np.broadcast_to(d_rpy[..., 1], shape).astype(float),
-        "heading_error_rad": np.broadcast_to(d_rpy[..., 2], shape).astype(float),
-        "radial_error_m": np.broadcast_to(radial, shape).astype(float),
-        "radial_error_nmi": np.broadcast_to(radial / NMI, shape).astype(float),
+        "roll_error_rad": full(d_rpy[..., 0]),
+        "pitch_error_rad": full(d_rpy[..., 1]),
+        "heading_error_rad": full(d_rpy[..., 2]),
+        "radial_error_m": full(radial),
+        "radial_error_nmi": full(radial / NMI),
     }
 
 
@@ -218,23 +223,22 @@ def local_enu_m(lat_rad: ArrayLike, lon_rad: ArrayLike, height_m: ArrayLike,
 
 def odom_fields(t_ns: int, position_enu_m: ArrayLike, vel_n: ArrayLike,
                 rot_n_vehicle: ArrayLike, omega_nv_v: ArrayLike) -> dict[str, Any]:
-    """``nav_msgs/Odometry`` fields (see the module docstring for frames)."""
+    """``nav_msgs/Odometry`` fields (see the module docstring for frames); the covariances
+    are left at the messages' zeros."""
     q = np.asarray(rot_n_vehicle, dtype=float)
     v_v = quat_rotate(quat_conj(q), np.asarray(vel_n, dtype=float))
     return {"header": header_fields(t_ns, FRAME_NAV), "child_frame_id": FRAME_VEHICLE,
-            "pose": {"pose": {"position": _vec(position_enu_m), "orientation": _quat(q)},
-                     "covariance": [0.0] * 36},
-            "twist": {"twist": {"linear": _vec(v_v), "angular": _vec(omega_nv_v)},
-                      "covariance": [0.0] * 36}}
+            "pose": {"pose": {"position": _vec(position_enu_m), "orientation": _quat(q)}},
+            "twist": {"twist": {"linear": _vec(v_v), "angular": _vec(omega_nv_v)}}}
 
 
 def imu_fields(t_ns: int, rot_n_vehicle: ArrayLike, omega_iv_v: ArrayLike,
                f_v: ArrayLike) -> dict[str, Any]:
-    """``sensor_msgs/Imu`` fields of ``/rins/ins/imu`` (REP-145 imu/data, base_link)."""
+    """``sensor_msgs/Imu`` fields of ``/rins/ins/imu`` (REP-145 imu/data, base_link); the
+    covariances are left at the message's zeros."""
     return {"header": header_fields(t_ns, FRAME_VEHICLE),
-            "orientation": _quat(rot_n_vehicle), "orientation_covariance": [0.0] * 9,
-            "angular_velocity": _vec(omega_iv_v), "angular_velocity_covariance": [0.0] * 9,
-            "linear_acceleration": _vec(f_v), "linear_acceleration_covariance": [0.0] * 9}
+            "orientation": _quat(rot_n_vehicle), "angular_velocity": _vec(omega_iv_v),
+            "linear_acceleration": _vec(f_v)}
 
 
 def nav_error_fields(t_ns: int, errors: Mapping[str, Any], status: int,

@@ -1,0 +1,46 @@
+"""rins_common.rotation against independent forms (plain pytest, no ROS)."""
+from __future__ import annotations
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+from rins_common.rotation import (dcm_to_quat, qrotate_s, quat_conj, quat_mul, quat_rotate,
+                                  quat_to_dcm)
+
+RNG = np.random.default_rng(11)
+Q = RNG.normal(size=(200, 4))
+Q /= np.linalg.norm(Q, axis=1, keepdims=True)
+V = RNG.normal(size=(200, 3))
+
+
+def test_rotate_is_the_hamilton_sandwich():
+    # q v q* with v as a pure quaternion: the definition, by quaternion products only
+    pure = np.concatenate([V, np.zeros((len(V), 1))], axis=1)
+    want = quat_mul(quat_mul(Q, pure), quat_conj(Q))[:, :3]
+    assert_allclose(quat_rotate(Q, V), want, rtol=0, atol=1e-14)
+
+
+def test_rotate_equals_the_dcm_and_the_compiled_scalar_form():
+    assert_allclose(quat_rotate(Q, V), np.einsum("nij,nj->ni", quat_to_dcm(Q), V),
+                    rtol=0, atol=1e-14)
+    out = np.empty(3)
+    for q, v, got in zip(Q[:20], V[:20], quat_rotate(Q[:20], V[:20])):
+        qrotate_s(q, v[0], v[1], v[2], out)
+        assert_allclose(got, out, rtol=0, atol=1e-15)
+
+
+def test_rotate_broadcasts_one_quaternion_or_one_vector():
+    assert_allclose(quat_rotate(Q[0], V), quat_rotate(np.tile(Q[0], (len(V), 1)), V), atol=0)
+    assert_allclose(quat_rotate(Q, V[0]), quat_rotate(Q, np.tile(V[0], (len(Q), 1))), atol=0)
+    assert quat_rotate(Q[0], V[0]).shape == (3,)
+
+
+def test_dcm_is_orthonormal_and_round_trips():
+    m = quat_to_dcm(Q)
+    assert_allclose(np.einsum("nij,nkj->nik", m, m), np.broadcast_to(np.eye(3), m.shape),
+                    rtol=0, atol=1e-14)
+    assert_allclose(np.linalg.det(m), 1.0, rtol=0, atol=1e-14)
+    q_back = dcm_to_quat(m)
+    sign = np.where(Q[:, 3:] < 0, -1.0, 1.0)     # dcm_to_quat gives the scalar part >= 0
+    assert_allclose(q_back, Q * sign, rtol=0, atol=1e-14)
+    assert quat_to_dcm(Q[0]).shape == (3, 3)
