@@ -208,6 +208,24 @@ def qrotvec_s(phi0: float, phi1: float, phi2: float, out: NDArray) -> None:
 
 
 @njit
+def qtorotvec_s(q: NDArray, out: NDArray) -> None:
+    """``out`` = rotation vector [rad] of a single quaternion, angle in [0, pi] (the scalar
+    form of :func:`quat_to_rotvec`: normalised, sign made scalar-part >= 0)."""
+    n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    sgn = -1.0 if q[3] < 0.0 else 1.0
+    x, y, z, w = sgn * q[0] / n, sgn * q[1] / n, sgn * q[2] / n, sgn * q[3] / n
+    angle = 2.0 * np.arctan2(np.sqrt(x * x + y * y + z * z), w)
+    if abs(angle) < 1e-4:
+        a2 = angle * angle
+        k = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0
+    else:
+        k = np.sin(0.5 * angle) / angle
+    out[0] = x / k
+    out[1] = y / k
+    out[2] = z / k
+
+
+@njit
 def qrotate_s(q: NDArray, v0: float, v1: float, v2: float, out: NDArray) -> None:
     """``out = q v q*`` for a single quaternion and vector."""
     ux, uy, uz, w = q[0], q[1], q[2], q[3]

@@ -4,8 +4,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.testing import assert_allclose
 
-from rins_common.rotation import (dcm_to_quat, qrotate_s, quat_conj, quat_mul, quat_rotate,
-                                  quat_to_dcm)
+from rins_common.rotation import (dcm_to_quat, qrotate_s, qtorotvec_s, quat_conj,
+                                  quat_from_rotvec, quat_mul, quat_rotate, quat_to_dcm,
+                                  quat_to_rotvec)
 
 RNG = np.random.default_rng(11)
 Q = RNG.normal(size=(200, 4))
@@ -44,3 +45,13 @@ def test_dcm_is_orthonormal_and_round_trips():
     sign = np.where(Q[:, 3:] < 0, -1.0, 1.0)     # dcm_to_quat gives the scalar part >= 0
     assert_allclose(q_back, Q * sign, rtol=0, atol=1e-14)
     assert quat_to_dcm(Q[0]).shape == (3, 3)
+
+
+def test_scalar_rotation_vector_equals_the_array_form():
+    # every sign of the scalar part, tiny angles (the series branch) and angles near pi
+    qs = np.concatenate([Q[:50], -Q[:50], quat_from_rotvec(RNG.normal(size=(20, 3)) * 1e-6),
+                         quat_from_rotvec(np.array([[np.pi - 1e-9, 0.0, 0.0]]))])
+    out = np.empty(3)
+    for q, want in zip(qs, quat_to_rotvec(qs)):
+        qtorotvec_s(q, out)
+        assert_allclose(out, want, rtol=0, atol=1e-15)

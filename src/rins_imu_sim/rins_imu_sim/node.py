@@ -46,7 +46,6 @@ import copy
 import sys
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType

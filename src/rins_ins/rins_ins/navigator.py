@@ -31,8 +31,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common.jit import njit
-from rins_common.rotation import (IDENTITY, qmul_s, qrotate_s, qrotvec_s, quat_conj,
-                                  quat_from_rotvec, quat_mul, quat_normalize, quat_to_rotvec)
+from rins_common.rotation import (IDENTITY, qmul_s, qrotate_s, qrotvec_s, qtorotvec_s,
+                                  quat_conj, quat_from_rotvec, quat_mul, quat_normalize,
+                                  quat_to_rotvec)
 from rins_common.site import Site
 from rins_common.units import NS
 
@@ -82,22 +83,15 @@ def _unrotate_one(dth: NDArray, dv: NDArray, qa: NDArray, qb: NDArray, frac: flo
     the interval ends; writes the vehicle increments to ``out_dth``, ``out_dv`` (3,) and
     ``q_a exp(frac r)`` to ``out_q`` (4,).
     """
-    # r = rotvec(q_a^-1 q_b) with the sign making the scalar part >= 0 (angle <= pi)
+    # r = rotvec(q_a^-1 q_b): the gimbal's rotation over the interval, block axes
     qc = np.empty(4)
     qc[0], qc[1], qc[2], qc[3] = -qa[0], -qa[1], -qa[2], qa[3]
     d = np.empty(4)
     qmul_s(qc, qb, d)
-    n = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + d[3] * d[3])
-    sgn = -1.0 if d[3] < 0.0 else 1.0
-    dx, dy, dz, dw = sgn * d[0] / n, sgn * d[1] / n, sgn * d[2] / n, sgn * d[3] / n
-    s = np.sqrt(dx * dx + dy * dy + dz * dz)
-    angle = 2.0 * np.arctan2(s, dw)
-    if abs(angle) < 1e-4:
-        a2 = angle * angle
-        k = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0
-    else:
-        k = np.sin(0.5 * angle) / angle
-    rx, ry, rz = dx / k, dy / k, dz / k
+    r = np.empty(3)
+    qtorotvec_s(d, r)
+    rx, ry, rz = r[0], r[1], r[2]
+    angle = np.sqrt(rx * rx + ry * ry + rz * rz)
     # mid-interval attitude q_m = q_a exp(r / 2)
     e = np.empty(4)
     qrotvec_s(0.5 * rx, 0.5 * ry, 0.5 * rz, e)
@@ -278,7 +272,7 @@ class Navigator:
         if len(t) != n + 1:
             raise ValueError(f"t_ns needs N+1 = {n + 1} boundaries, got {len(t)}")
         if n == 0:
-            return _empty_solution()
+            return _EMPTY
         fn = rot_vehicle_imu if callable(rot_vehicle_imu) else None
         if fn is None:
             q_all = quat_normalize(np.asarray(rot_vehicle_imu, dtype=float).reshape(n, 4))
@@ -300,7 +294,7 @@ class Navigator:
             else:
                 self._q_prev = quat_normalize(fn(t[-1:]))[0]
             self._t_ns = int(t[-1])
-            return _empty_solution()
+            return _EMPTY
         k = o.sample
         # gimbal at both ends of each output's sample interval, and at the stamp
         if q_all is not None:
@@ -317,7 +311,6 @@ class Navigator:
         if fn is not None:
             q_out = quat_normalize(fn(o.t_ns))  # exact at any stamp
         dt_s = (t[k + 1] - t[k]) / NS
-        w_v, f_v = dth_v, dv_v
         if self.block:
             rot_n_imu = o.rot_n_b
             rot_n_vehicle = vehicle_attitude(o.rot_n_b, q_out)
@@ -329,7 +322,7 @@ class Navigator:
         return NavSolution(t_ns=o.t_ns, lat_rad=o.lat_rad, lon_rad=o.lon_rad,
                            height_m=o.height_m, vel_n=o.vel_n, rot_n_vehicle=rot_n_vehicle,
                            rot_n_imu=rot_n_imu, rot_vehicle_imu=q_out,
-                           omega_iv_v=w_v / dt_s[:, None], f_v=f_v / dt_s[:, None],
+                           omega_iv_v=dth_v / dt_s[:, None], f_v=dv_v / dt_s[:, None],
                            sample=k)
 
 
@@ -346,10 +339,6 @@ def _make_empty_solution() -> NavSolution:
 #: The solution of a chunk without an output stamp (most calls of the node): one shared,
 #: read-only instance.
 _EMPTY = _make_empty_solution()
-
-
-def _empty_solution() -> NavSolution:
-    return _EMPTY
 
 
 __all__ = ["Navigator", "NavSolution", "GimbalSource", "vehicle_attitude",

@@ -43,7 +43,6 @@ from collections import deque
 from typing import Any, Callable, Mapping
 
 import numpy as np
-import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
@@ -56,7 +55,7 @@ from std_msgs.msg import String
 
 from rins_common import site as _site
 from rins_common import topics
-from rins_common.config import Key, Section
+from rins_common.config import Section
 from rins_common.errors import UserError
 from rins_common.ros_params import (ACK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
                                      reject_undeclared, run_node, use_sim_clock)

@@ -71,7 +71,7 @@ from rins_common.jit import njit
 from rins_common.rotation import (IDENTITY, qmul_s, qnormalize_s, qrotate_s, qrotvec_s,
                                   quat_from_rotvec, quat_mul)
 from rins_common.site import Site
-from rins_common.units import ARCSEC, NS
+from rins_common.units import ARCSEC
 from rins_common.timing import sample_index, sample_times_ns
 
 from .config import InsConfig

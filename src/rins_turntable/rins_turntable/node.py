@@ -27,7 +27,6 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rins_msgs.msg import FlowAck, GimbalState
