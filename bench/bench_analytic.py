@@ -21,8 +21,8 @@ import numpy as np
 
 from rins_common import earth
 from rins_common.units import DEG_H, NS
-from rins_ins import analytic as an
-from rins_ins import closed_form as cf
+from rins_analytic import linear as an
+from rins_analytic import closed_form as cf
 from rins_tools.scenario import load_scenario
 
 

@@ -13,7 +13,7 @@ import time
 
 from rins_common.timing import sample_times_ns
 from rins_imu_sim.model import ImuModel
-from rins_imu_sim.truth import Truth
+from rins_kinematics.truth import Truth
 from rins_tools.scenario import load_scenario
 
 

@@ -4,7 +4,7 @@
     source install/setup.bash && .venv/bin/python bench/bench_ins_accuracy.py [--quick]
 
 Each case runs the cores the graph and the batch engine run: exact truth increments
-(``rins_imu_sim.truth``) -> the IMU error model of the scenario (``ImuModel``) ->
+(``rins_kinematics.truth``) -> the IMU error model of the scenario (``ImuModel``) ->
 ``rins_ins.navigator.Navigator`` (compiled strapdown), outputs at 1 Hz, errors with
 ``rins_ins.outputs.nav_errors`` against the moored truth.
 
@@ -33,7 +33,7 @@ from rins_common.rotation import quat_conj, quat_mul, quat_to_rotvec
 from rins_common.timing import sample_times_ns
 from rins_common.units import ARCSEC, DEG_H
 from rins_imu_sim.model import ImuModel
-from rins_imu_sim.truth import Truth
+from rins_kinematics.truth import Truth
 from rins_ins.navigator import Navigator
 from rins_ins.outputs import TruthSample, nav_errors
 from rins_tools.scenario import load_scenario

@@ -24,12 +24,12 @@ import numpy as np
 
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
-from rins_imu_sim.truth import Truth
+from rins_kinematics.truth import Truth
 from rins_ins.config import InsConfig
 from rins_ins.navigator import Navigator
 from rins_ins.strapdown import Strapdown, initial_state
 from rins_ins.sync import StreamSync
-from rins_turntable.schedule import yuan16
+from rins_kinematics.schedule import yuan16
 
 RATE_HZ = 100.0
 
@@ -86,9 +86,9 @@ def main() -> None:
     # the interpreted reference, in a fresh process (the flag is read at import)
     code = ("import time,numpy as np\n"
             "from rins_common.site import Site\nfrom rins_common.timing import sample_times_ns\n"
-            "from rins_imu_sim.truth import Truth\nfrom rins_ins.config import InsConfig\n"
+            "from rins_kinematics.truth import Truth\nfrom rins_ins.config import InsConfig\n"
             "from rins_ins.strapdown import Strapdown, initial_state\n"
-            "from rins_turntable.schedule import yuan16\n"
+            "from rins_kinematics.schedule import yuan16\n"
             "t=sample_times_ns(100.0,0,20001); d,v=Truth(yuan16(),Site()).increments(t)\n"
             "c=InsConfig(); s=Strapdown(initial_state(Site(),c),c); t0=time.perf_counter()\n"
             "s.update(t,d,v); print((time.perf_counter()-t0)/20000*1e6)\n")

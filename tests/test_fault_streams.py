@@ -3,8 +3,8 @@
 The INS node runs as ``ros2 run`` starts it (the installed ``ins_node`` console script)
 on a private ROS domain. A test-side node on a private rclpy ``Context`` plays the
 producers: it drives ``/clock`` one simulated second at a time and publishes the IMU
-and gimbal messages of that second (computed by the cores: ``rins_imu_sim.truth`` for
-exact increments, ``rins_turntable.schedule`` for the gimbal), then the truth, and waits
+and gimbal messages of that second (computed by the cores: ``rins_kinematics.truth`` for
+exact increments, ``rins_kinematics.schedule`` for the gimbal), then the truth, and waits
 for the INS's flow-control ack. One fault is injected per test, in the middle of a
 constant-rate turn:
 
@@ -55,12 +55,12 @@ from rins_common import topics  # noqa: E402
 from rins_common.site import Site  # noqa: E402
 from rins_common.timing import sample_times_ns  # noqa: E402
 from rins_common.units import DEG_H, NS  # noqa: E402
-from rins_imu_sim.truth import Truth  # noqa: E402
+from rins_kinematics.truth import Truth  # noqa: E402
 from rins_ins import outputs  # noqa: E402
 from rins_ins.config import InsConfig  # noqa: E402
 from rins_ins.navigator import Navigator  # noqa: E402
 from rins_ins.sync import StreamSync  # noqa: E402
-from rins_turntable.schedule import yuan16  # noqa: E402
+from rins_kinematics.schedule import yuan16  # noqa: E402
 from rins_tools.testing import spin_until, stamp_ns
 
 pytestmark = pytest.mark.ros

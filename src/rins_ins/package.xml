@@ -16,6 +16,8 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rins_msgs</exec_depend>
   <exec_depend>rins_common</exec_depend>
+  <exec_depend>rins_kinematics</exec_depend>
+  <exec_depend>rins_analytic</exec_depend>
   <exec_depend>rins_imu_sim</exec_depend>
   <exec_depend>rins_turntable</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -65,7 +65,7 @@ from rins_turntable import config as _turntable
 
 from .config import SECTION, ImuConfig
 from .model import ImuModel, temperature_degc
-from .truth import Truth, truth_state
+from rins_kinematics.truth import Truth, truth_state
 
 NODE_NAME = "imu_sim"
 

@@ -30,9 +30,9 @@ from rins_imu_sim.config import ImuConfig  # noqa: E402
 from rins_imu_sim.model import ImuModel, temperature_degc  # noqa: E402
 from rins_common.ros_params import CLOCK_QOS  # noqa: E402
 from rins_imu_sim.node import ACK_QOS, LATCHED_QOS, SAMPLE_QOS, ImuSimNode  # noqa: E402
-from rins_imu_sim.truth import Truth  # noqa: E402
+from rins_kinematics.truth import Truth  # noqa: E402
 from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
-from rins_turntable.schedule import yuan16  # noqa: E402
+from rins_kinematics.schedule import yuan16  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

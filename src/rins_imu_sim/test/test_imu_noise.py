@@ -13,9 +13,9 @@ from rins_imu_sim.allan import allan_deviation, gauss_markov_adev
 from rins_imu_sim.config import ImuConfig
 from rins_imu_sim.model import ImuModel
 from rins_imu_sim.timing import sample_times_ns
-from rins_imu_sim.truth import Truth
+from rins_kinematics.truth import Truth
 from rins_common.site import Site
-from rins_turntable.schedule import yuan16
+from rins_kinematics.schedule import yuan16
 
 
 def _noise_record(imu, n):
@@ -198,7 +198,7 @@ def test_white_noise_psd_for_the_message_covariances():
 def test_compiled_kernels_equal_the_interpreted_reference(monkeypatch):
     """numba-compiled and plain-Python kernels (rins_common.jit) give the same numbers."""
     import rins_imu_sim.model as model_mod
-    import rins_imu_sim.truth as truth_mod
+    import rins_kinematics.truth as truth_mod
 
     if not hasattr(model_mod._kernel, "py_func"):
         pytest.skip("numba not in use (RINS_NO_JIT or not installed): nothing to compare")

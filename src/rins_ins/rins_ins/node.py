@@ -63,7 +63,7 @@ from rins_common.rotation import IDENTITY, quat_rotate
 from rins_common.units import DEG, NS
 
 from . import outputs
-from .analytic import CovarianceTracker
+from rins_analytic.linear import CovarianceTracker
 from .config import SECTION, InsConfig
 from .navigator import Navigator, NavSolution
 from .sync import StreamSync, TruthBuffer

@@ -10,11 +10,11 @@ from rins_common.rotation import (IDENTITY, quat_conj, quat_from_rotvec, quat_mu
                                   quat_to_rotvec)
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
-from rins_imu_sim.truth import Truth, earth_rate_vehicle, specific_force_vehicle
+from rins_kinematics.truth import Truth, earth_rate_vehicle, specific_force_vehicle
 from rins_ins.config import InsConfig
 from rins_ins.navigator import (Navigator, gimbal_interval, slerp, unrotate_increments,
                                  vehicle_attitude)
-from rins_turntable.schedule import yuan16
+from rins_kinematics.schedule import yuan16
 
 SITE = Site(36.0, 127.0, 0.0)
 SCHED = yuan16()

@@ -27,14 +27,14 @@ from rins_common.errors import UserError  # noqa: E402
 from rins_common.site import Site  # noqa: E402
 from rins_common.timing import sample_times_ns  # noqa: E402
 from rins_common.units import DEG, DEG_H, NS  # noqa: E402
-from rins_imu_sim.truth import Truth, earth_rate_vehicle  # noqa: E402
+from rins_kinematics.truth import Truth, earth_rate_vehicle  # noqa: E402
 from rins_ins import outputs  # noqa: E402
 from rins_ins.config import InsConfig  # noqa: E402
 from rins_ins.navigator import Navigator  # noqa: E402
 from rins_common.ros_params import CLOCK_QOS  # noqa: E402
 from rins_ins.node import ACK_QOS, SAMPLE_QOS, InsNode  # noqa: E402
 from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
-from rins_turntable.schedule import yuan16  # noqa: E402
+from rins_kinematics.schedule import yuan16  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

@@ -16,10 +16,10 @@ from rins_common.rotation import quat_conj, quat_from_rotvec, quat_mul, quat_to_
 from rins_common.site import Site
 from rins_common.units import ARCSEC, DEG_H, HOUR
 from rins_common.timing import sample_times_ns
-from rins_imu_sim.truth import Truth
+from rins_kinematics.truth import Truth
 from rins_ins.config import InsConfig
 from rins_ins.strapdown import NavState, Strapdown, initial_state, output_times_ns
-from rins_turntable.schedule import none, yuan16
+from rins_kinematics.schedule import none, yuan16
 
 SITE = Site(36.0, 127.0, 0.0)
 RATE_HZ = 100.0
@@ -123,10 +123,10 @@ _REF_SCRIPT = r"""
 import json, sys, numpy as np
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
-from rins_imu_sim.truth import Truth
+from rins_kinematics.truth import Truth
 from rins_ins.config import InsConfig
 from rins_ins.strapdown import Strapdown, initial_state
-from rins_turntable.schedule import yuan16
+from rins_kinematics.schedule import yuan16
 site = Site(36.0, 127.0, 0.0)
 cfg = InsConfig(output_rate_hz=100.0, vertical=sys.argv[1])
 # 1000 s .. 1006 s at 100 Hz: the end of a stop and the start of a turn

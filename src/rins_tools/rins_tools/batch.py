@@ -28,11 +28,11 @@ from numpy.typing import NDArray
 from rins_common.units import NS
 from rins_imu_sim.model import ImuModel
 from rins_common.timing import sample_counts, sample_index, sample_times_ns
-from rins_imu_sim.truth import Truth, truth_state
+from rins_kinematics.truth import Truth, truth_state
 from rins_ins.navigator import Navigator, NavSolution
 from rins_ins.outputs import TruthSample, nav_errors
 from rins_turntable.encoder import EncoderModel
-from rins_turntable.schedule import GimbalSample
+from rins_kinematics.schedule import GimbalSample
 
 from .scenario import Scenario
 

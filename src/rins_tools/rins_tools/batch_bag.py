@@ -13,10 +13,10 @@ from typing import Any, Mapping
 import numpy as np
 
 from rins_common import topics as T
-from rins_imu_sim.truth import truth_state
+from rins_kinematics.truth import truth_state
 from rins_ins import outputs as O
-from rins_ins.analytic import CovarianceTracker
-from rins_turntable.schedule import GimbalSample
+from rins_analytic.linear import CovarianceTracker
+from rins_kinematics.schedule import GimbalSample
 
 from .bag import BagWriter, typestore
 from .batch import Chunk

@@ -48,7 +48,7 @@ def test_terminal_line_is_rewritten_in_place():
 
 
 def test_gimbal_where_names_cycle_step_and_phase():
-    from rins_turntable.schedule import builtin
+    from rins_kinematics.schedule import builtin
 
     where = gimbal_where(builtin("yuan16"))
     assert where(0) == "cycle 0 step 1/16 stop"

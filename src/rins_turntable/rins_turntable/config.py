@@ -13,7 +13,7 @@ from typing import Any, Mapping
 from rins_common.config import Key, Section, parse
 from rins_common.errors import UserError
 
-from . import schedule as _schedule
+from rins_kinematics import schedule as _schedule
 from .encoder import EncoderModel
 
 SECTION = Section("turntable", (

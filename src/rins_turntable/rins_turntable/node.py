@@ -41,7 +41,7 @@ from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import NS
 
 from .config import SECTION, TurntableConfig
-from .schedule import JOINT_NAMES, GimbalSample
+from rins_kinematics.schedule import JOINT_NAMES, GimbalSample
 
 NODE_NAME = "turntable"
 

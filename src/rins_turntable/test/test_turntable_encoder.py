@@ -11,7 +11,7 @@ from rins_common.errors import UserError
 from rins_common.rotation import quat_conj, quat_mul, quat_to_rotvec
 from rins_common.units import ARCSEC, DEG, NS
 from rins_turntable.encoder import EncoderModel, gimbal_kinematics
-from rins_turntable.schedule import yuan16
+from rins_kinematics.schedule import yuan16
 
 FIELDS = [f.name for f in dataclasses.fields(yuan16().state(0))]
 

@@ -25,7 +25,7 @@ from rins_common.units import NS  # noqa: E402
 from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
 from rins_common.ros_params import CLOCK_QOS  # noqa: E402
 from rins_turntable.node import ACK_QOS, SAMPLE_QOS, TurntableNode  # noqa: E402
-from rins_turntable.schedule import yuan16  # noqa: E402
+from rins_kinematics.schedule import yuan16  # noqa: E402
 
 pytestmark = pytest.mark.ros
 

@@ -5,9 +5,9 @@ For a scenario it evaluates
 * **M&S**: the navigation equations simulated (the batch engine,
   :func:`rins_tools.batch.simulate`, the same cores as the node graph);
 * **linear model**: the linear error model of eqs. (1)-(2) driven by every
-  deterministic IMU error term (:func:`rins_ins.analytic.run_linear_model`);
+  deterministic IMU error term (:func:`rins_analytic.linear.run_linear_model`);
 * **closed form** ("Equation"): the paper's superposed responses (eqs. 16-46,
-  :mod:`rins_ins.closed_form`), evaluated once per 720 s cycle as the paper plots,
+  :mod:`rins_analytic.closed_form`), evaluated once per 720 s cycle as the paper plots,
   in full and with the paper's truncation (eq. 27 for Fig. 2, eq. 43 for Fig. 3),
 
 and writes to ``--out`` (default ``bags/analysis-<scenario>-<UTC time>/``):
@@ -92,8 +92,8 @@ def closed_form_curves(scenario, t_cycle_s: NDArray, dense_step_s: float = 60.0)
     closed form does not apply (acceleration-limited turns, or no gyro term it covers).
     ``coupled`` is the full closed form with ``sqrt(w_s^2 + w_f^2)`` for ``w_s``.
     """
-    from rins_ins import closed_form as cf
-    from rins_ins.analytic import deterministic_config
+    from rins_analytic import closed_form as cf
+    from rins_analytic.linear import deterministic_config
 
     imu = deterministic_config(scenario.imu)
     terms = cf.GyroTerms.from_imu(imu)
@@ -125,7 +125,7 @@ def closed_form_curves(scenario, t_cycle_s: NDArray, dense_step_s: float = 60.0)
 def paper_truncation(terms) -> frozenset | None:
     """The inputs the paper keeps: eq. (27) for a bias alone, eq. (43) for a
     misalignment alone; None when the scenario is neither (no paper curve)."""
-    from rins_ins import closed_form as cf
+    from rins_analytic import closed_form as cf
 
     only_bias = not (np.any(terms.k) or np.any(terms.asym) or np.any(terms.dyn))
     only_mis = not (np.any(terms.bias) or np.any(terms.asym) or np.any(terms.dyn))
@@ -146,8 +146,8 @@ def _at(t_query: NDArray, t: NDArray, v: NDArray) -> NDArray:
 
 def analyze(scenario, with_ms: bool = True) -> Analysis:
     """Evaluate M&S, the linear model and the closed form for ``scenario``."""
-    from rins_ins import closed_form as cf
-    from rins_ins.analytic import run_linear_model
+    from rins_analytic import closed_form as cf
+    from rins_analytic.linear import run_linear_model
 
     lin = run_linear_model(scenario)
     linear = Curve("linear model (eqs. 1-2)", lin.t_s, lin.north_m, lin.east_m, lin.wall_s)
@@ -170,7 +170,7 @@ def analyze(scenario, with_ms: bool = True) -> Analysis:
 def sigma_curve(scenario, step_s: float = 60.0) -> tuple[Curve | None, str]:
     """1-sigma latitude/longitude error [m] every ``step_s`` from the covariance tracker
     (None when the scenario has no stochastic term)."""
-    from rins_ins.analytic import CovarianceTracker
+    from rins_analytic.linear import CovarianceTracker
 
     tracker = CovarianceTracker.from_scenario(scenario)
     if not tracker.enabled:

@@ -5,7 +5,7 @@ import argparse
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:  # noqa: ARG001  (no options)
-    from rins_turntable.schedule import BUILTIN
+    from rins_kinematics.schedule import BUILTIN
 
     from ..scenario import DEFAULT_SCENARIO, builtin_names
 

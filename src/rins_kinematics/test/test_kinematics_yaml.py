@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from rins_common.errors import UserError
 from rins_common.rotation import quat_to_dcm
 from rins_common.units import DEG, NS
-from rins_turntable import schedule as S
+from rins_kinematics import schedule as S
 from rins_turntable.config import SECTION, TurntableConfig
 
 CONFIG_DIR = pathlib.Path(__file__).resolve().parents[1] / "config"

@@ -628,10 +628,10 @@ def loads(text: str, where: str = "schedule", name: str = "custom") -> Schedule:
 def schedule_dirs() -> list[Path]:
     """Directories searched for a schedule given by bare file name, in order.
 
-    ``share/rins_turntable/config`` under every ``$AMENT_PREFIX_PATH`` prefix (the colcon
+    ``share/rins_kinematics/config`` under every ``$AMENT_PREFIX_PATH`` prefix (the colcon
     install), then this package's source ``config/`` directory.
     """
-    dirs = [Path(prefix) / "share" / "rins_turntable" / "config"
+    dirs = [Path(prefix) / "share" / "rins_kinematics" / "config"
             for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if prefix]
     dirs.append(Path(__file__).resolve().parents[1] / "config")
     return dirs

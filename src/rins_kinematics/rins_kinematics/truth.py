@@ -16,7 +16,7 @@ never a rotation vector: coning is the INS's business.
 
 How the integrals are exact
 ---------------------------
-The motion comes from :mod:`rins_turntable.schedule` only (``breakpoints``,
+The motion comes from :mod:`rins_kinematics.schedule` only (``breakpoints``,
 ``locate``, ``eval_pieces``): intervals are split at the schedule's piece
 boundaries, so each sub-interval lies in one smooth piece where the block turns
 about a fixed vehicle axis ``a`` by ``theta(tau)`` from the piece's reference
@@ -64,7 +64,7 @@ from rins_common.jit import njit
 from rins_common.rotation import quat_conj, quat_mul, quat_rotate
 from rins_common.site import Site
 from rins_common.units import NS
-from rins_turntable.schedule import PHASE_TURN, Schedule
+from rins_kinematics.schedule import PHASE_TURN, Schedule
 
 #: Gauss-Legendre order per panel for accelerating turn pieces.
 GL_NODES: int = 16

@@ -19,7 +19,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from rins_common.rotation import quat_mul, quat_to_dcm
 from rins_common.site import Site
 from rins_common.units import DEG, NS
-from rins_turntable.schedule import PHASE_STOP, PHASE_TURN, YUAN16_AXES, yuan16
+from rins_kinematics.schedule import PHASE_STOP, PHASE_TURN, YUAN16_AXES, yuan16
 
 W_R = 12.0 * DEG  # the paper's w_R [rad/s]
 TURN_S = 15.0

@@ -393,7 +393,7 @@ class TruthSamples:
     constants) measuring the same samples share one truth computation."""
 
     def __init__(self, schedule, site: Site, rate_hz: float):
-        from rins_imu_sim.truth import Truth
+        from rins_kinematics.truth import Truth
 
         self.schedule = schedule
         self.site = site
@@ -424,7 +424,7 @@ class NavErrorInputs:
     For each IMU sample the error increment is ``measured - true`` of the IMU
     engineer's :class:`rins_imu_sim.model.ImuModel` (noise off, see
     :func:`deterministic_config`) applied to the exact truth increments of
-    :class:`rins_imu_sim.truth.Truth`, rotated into ENU with ``rot_n_imu`` of the
+    :class:`rins_kinematics.truth.Truth`, rotated into ENU with ``rot_n_imu`` of the
     schedule at the sample's middle; a grid step sums ``samples_per_step`` samples.
 
     When nothing varies but the motion and the schedule's cycle is a whole number of

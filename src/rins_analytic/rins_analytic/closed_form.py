@@ -36,7 +36,7 @@ and the coefficients accumulated over the switching times up to ``t`` (eqs. 29-3
 The body-frame gyro errors covered are those constant within a schedule piece:
 bias, and scale factor and misalignment times the turn rate (``Gsf_ij w_R``,
 Table 2). Earth-rate and g-dependent terms of the error model are outside the
-paper's analysis; the linear model (:mod:`rins_ins.analytic`) has every term.
+paper's analysis; the linear model (:mod:`rins_analytic.linear`) has every term.
 """
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 from rins_common import earth
 from rins_common.rotation import quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
 from rins_common.units import NS
-from rins_turntable.schedule import PHASE_TURN, Schedule
+from rins_kinematics.schedule import PHASE_TURN, Schedule
 
 AXES: tuple[str, ...] = ("e", "n", "u")
 KINDS: tuple[str, ...] = ("const", "cos", "sin")
@@ -354,7 +354,7 @@ class GyroTerms:
     @classmethod
     def from_imu(cls, imu) -> "GyroTerms":
         """From a resolved :class:`rins_imu_sim.config.ImuConfig` (random constants drawn,
-        e.g. :func:`rins_ins.analytic.deterministic_config`)."""
+        e.g. :func:`rins_analytic.linear.deterministic_config`)."""
         from rins_common.config import misalignment_matrix
         from rins_common.units import ARCSEC, DEG_H, DEG_S, PPM
 
