@@ -19,10 +19,10 @@ import time
 
 import numpy as np
 
+from rins_analytic import closed_form as cf
+from rins_analytic import linear as an
 from rins_common import earth
 from rins_common.units import DEG_H, NS
-from rins_analytic import linear as an
-from rins_analytic import closed_form as cf
 from rins_tools.scenario import load_scenario
 
 
@@ -73,7 +73,8 @@ def main() -> None:
             t = lin.t_s
             rm, _ = earth.principal_radii(lat, 0.0)
             eq16 = -0.01 * DEG_H * (np.sin(W * t) / W - np.sin(ws * t) * np.cos(wf * t) / ws) * rm
-            print(f"{'':17s} linear vs eq. (16): {100 * np.abs(lin.north_m - eq16).max() / np.abs(eq16).max():.3f} % of peak")
+            rel = 100 * np.abs(lin.north_m - eq16).max() / np.abs(eq16).max()
+            print(f"{'':17s} linear vs eq. (16): {rel:.3f} % of peak")
     print(f"Fig. 3 / Fig. 2 peak ratio (linear model): "
           f"{peaks['paper-fig3'] / peaks['paper-fig2']:.2f} (paper: ~52 predicted, ~60 observed)")
 

@@ -33,9 +33,9 @@ from rins_common.rotation import quat_conj, quat_mul, quat_to_rotvec
 from rins_common.timing import sample_times_ns
 from rins_common.units import ARCSEC, DEG_H
 from rins_imu_sim.model import ImuModel
-from rins_kinematics.truth import Truth
 from rins_ins.navigator import Navigator
 from rins_ins.outputs import TruthSample, nav_errors
+from rins_kinematics.truth import Truth
 from rins_tools.scenario import load_scenario
 from rins_turntable.encoder import EncoderModel
 

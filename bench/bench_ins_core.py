@@ -20,16 +20,14 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
-from rins_kinematics.truth import Truth
 from rins_ins.config import InsConfig
 from rins_ins.navigator import Navigator
 from rins_ins.strapdown import Strapdown, initial_state
 from rins_ins.sync import StreamSync
 from rins_kinematics.schedule import yuan16
+from rins_kinematics.truth import Truth
 
 RATE_HZ = 100.0
 

@@ -20,8 +20,8 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from rins_common import topics as T  # noqa: E402
-from rins_tools.bag import Bag  # noqa: E402
+from rins_common import topics as T
+from rins_tools.bag import Bag
 
 pytestmark = pytest.mark.ros
 

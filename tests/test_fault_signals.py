@@ -39,10 +39,10 @@ from numpy.testing import assert_allclose
 pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from rins_common import topics as T  # noqa: E402
-from rins_common.timing import sample_times_ns  # noqa: E402
-from rins_common.units import NS  # noqa: E402
-from rins_tools.bag import Bag  # noqa: E402
+from rins_common import topics as T
+from rins_common.timing import sample_times_ns
+from rins_common.units import NS
+from rins_tools.bag import Bag
 
 pytestmark = pytest.mark.ros
 
@@ -76,8 +76,8 @@ class Run:
         env.pop("ROS_DOMAIN_ID", None)   # each run picks its own private domain
         cmd = [*CLI, "run", "--duration", duration, "--set", f"imu.rate_hz={RATE_HZ:g}",
                "--speed", speed, "--bag", str(self.bag), *args]
-        self._err = open(self.err_path, "w")  # noqa: SIM115
-        self._out = open(self.out_path, "w")  # noqa: SIM115
+        self._err = open(self.err_path, "w")
+        self._out = open(self.out_path, "w")
         self.proc = subprocess.Popen(cmd, env=env, stdout=self._out, stderr=self._err,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
 

@@ -32,7 +32,6 @@ from __future__ import annotations
 import math
 import signal
 import subprocess
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,24 +42,24 @@ from numpy.testing import assert_allclose
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa
-from rins_msgs.msg import FlowAck, GimbalState, NavError  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
-from sensor_msgs.msg import Imu, NavSatFix  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, NavSatFix
 
-from rins_common import topics  # noqa: E402
-from rins_common.site import Site  # noqa: E402
-from rins_common.timing import sample_times_ns  # noqa: E402
-from rins_common.units import DEG_H, NS  # noqa: E402
-from rins_kinematics.truth import Truth  # noqa: E402
-from rins_ins import outputs  # noqa: E402
-from rins_ins.config import InsConfig  # noqa: E402
-from rins_ins.navigator import Navigator  # noqa: E402
-from rins_ins.sync import StreamSync  # noqa: E402
-from rins_kinematics.schedule import yuan16  # noqa: E402
+from rins_common import topics
+from rins_common.site import Site
+from rins_common.timing import sample_times_ns
+from rins_common.units import DEG_H, NS
+from rins_ins import outputs
+from rins_ins.config import InsConfig
+from rins_ins.navigator import Navigator
+from rins_ins.sync import StreamSync
+from rins_kinematics.schedule import yuan16
+from rins_kinematics.truth import Truth
+from rins_msgs.msg import FlowAck, GimbalState, NavError
 from rins_tools.testing import spin_until, stamp_ns
 
 pytestmark = pytest.mark.ros

@@ -80,6 +80,7 @@ def test_rosbags_registers_the_msg_text():
     assert (back.step, back.inner_angle_rad, back.header.frame_id) == (2, 0.2, "base_link")
     # the bytes rclpy puts on the wire are the same CDR
     from rclpy.serialization import deserialize_message
+
     from rins_msgs.msg import GimbalState
     wire = deserialize_message(bytes(raw), GimbalState)
     assert (wire.step, wire.inner_angle_rad, wire.header.frame_id) == (2, 0.2, "base_link")

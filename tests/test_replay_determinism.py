@@ -18,9 +18,9 @@ from numpy.testing import assert_allclose
 pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from rins_common import topics as T  # noqa: E402
-from rins_tools.bag import Bag  # noqa: E402
-from rins_tools.summary import CONTRACT_KEYS  # noqa: E402
+from rins_common import topics as T
+from rins_tools.bag import Bag
+from rins_tools.summary import CONTRACT_KEYS
 
 pytestmark = pytest.mark.ros
 

@@ -14,7 +14,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,11 +22,11 @@ import yaml
 pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from rins_common import topics as T  # noqa: E402
-from rins_common.timing import sample_times_ns  # noqa: E402
-from rins_common.units import NS  # noqa: E402
-from rins_tools.bag import Bag  # noqa: E402
-from rins_tools.summary import CONTRACT_KEYS  # noqa: E402
+from rins_common import topics as T
+from rins_common.timing import sample_times_ns
+from rins_common.units import NS
+from rins_tools.bag import Bag
+from rins_tools.summary import CONTRACT_KEYS
 
 pytestmark = pytest.mark.ros
 

@@ -26,6 +26,7 @@ setup(
             'recorder = rins_tools.recorder:main',
             'player = rins_tools.player:main',
             'rins = rins_tools.cli:main',
+            'emulated_ins = rins_tools.emulated_ins:main',
         ],
     },
 )

@@ -15,8 +15,9 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rins_msgs.msg import GimbalState
 from sensor_msgs.msg import Imu
+
+from rins_msgs.msg import GimbalState
 
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                  reliability=ReliabilityPolicy.RELIABLE)

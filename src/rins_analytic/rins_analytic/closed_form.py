@@ -41,8 +41,8 @@ paper's analysis; the linear model (:mod:`rins_analytic.linear`) has every term.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -77,7 +77,7 @@ class Modal:
         out = np.sin(wt) @ self.a + np.cos(wt) @ self.b
         return np.where(t >= 0, out, 0.0)
 
-    def scaled(self, k: float) -> "Modal":
+    def scaled(self, k: float) -> Modal:
         return Modal(self.w, self.a * k, self.b * k)
 
 
@@ -92,7 +92,7 @@ class Frequencies:
 
     @classmethod
     def at(cls, lat_rad: float, height_m: float = 0.0, coupled: bool = False
-           ) -> "Frequencies":
+           ) -> Frequencies:
         """Frequencies at a site. ``coupled=True`` replaces ``w_s`` by
         ``sqrt(w_s^2 + w_f^2)``, the Schuler frequency of the horizontal loop with the
         Earth-rate coupling the classical responses neglect (the exact modes are
@@ -352,7 +352,7 @@ class GyroTerms:
     other: tuple[str, ...]
 
     @classmethod
-    def from_imu(cls, imu) -> "GyroTerms":
+    def from_imu(cls, imu) -> GyroTerms:
         """From a resolved :class:`rins_imu_sim.config.ImuConfig` (random constants drawn,
         e.g. :func:`rins_analytic.linear.deterministic_config`)."""
         from rins_common.config import misalignment_matrix

@@ -53,6 +53,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
@@ -63,6 +64,9 @@ from rins_common import earth
 from rins_common.rotation import quat_rotate, skew
 from rins_common.site import Site
 from rins_common.units import ARCSEC, NMI, NS
+
+if TYPE_CHECKING:
+    from rins_imu_sim.config import ImuConfig
 
 #: State names, in order.
 STATE_NAMES: tuple[str, ...] = ("phi_e", "phi_n", "phi_u", "dv_e", "dv_n", "dv_u", "dlat",
@@ -356,7 +360,7 @@ def rotate_to_nav(rot_n_imu: NDArray, v_b: NDArray) -> NDArray:
 
 
 # --------------------------------------------------------------------------- scenario inputs
-def deterministic_config(imu: "ImuConfig") -> "ImuConfig":
+def deterministic_config(imu: ImuConfig) -> ImuConfig:
     """The IMU configuration with its random constants drawn (as the simulation draws
     them from ``imu.seed``) and every noise term off: ARW, VRW, bias instability, rate
     random walk and output quantization. What remains is the deterministic part of
@@ -373,7 +377,7 @@ def deterministic_config(imu: "ImuConfig") -> "ImuConfig":
     return replace(eff, gyro=g, accel=a)
 
 
-def _time_invariant(imu: "ImuConfig") -> bool:
+def _time_invariant(imu: ImuConfig) -> bool:
     """True when no error term depends on time except through the motion: no noise
     and no temperature coefficient acting on a varying temperature."""
     g, a = imu.gyro, imu.accel
@@ -443,7 +447,7 @@ class NavErrorInputs:
     BLOCK_STEPS = 1800
 
     def __init__(self, schedule, site: Site, imu, samples_per_step: int,
-                 truth: "TruthSamples | None" = None):
+                 truth: TruthSamples | None = None):
         self.schedule = schedule
         self.site = site
         self.imu = imu
@@ -779,7 +783,7 @@ class CovarianceTracker:
         self._partial: dict[int, tuple] = {}
 
     @classmethod
-    def from_scenario(cls, scenario, step_s: float = 1.0) -> "CovarianceTracker":
+    def from_scenario(cls, scenario, step_s: float = 1.0) -> CovarianceTracker:
         """Tracker for a validated :class:`rins_tools.scenario.Scenario`."""
         return cls(scenario.turntable.schedule(), scenario.site, scenario.imu,
                    scenario.ins.vertical, step_s)
@@ -787,7 +791,7 @@ class CovarianceTracker:
     @classmethod
     def from_sections(cls, site: dict | None, turntable: dict | None, imu: dict | None,
                       vertical: str = VERTICAL_HOLD, step_s: float = 1.0
-                      ) -> "CovarianceTracker":
+                      ) -> CovarianceTracker:
         """Tracker from the ``site``, ``turntable`` and ``imu`` mappings of a scenario
         (e.g. the YAML latched on ``/rins/scenario``), validated by their packages.
 

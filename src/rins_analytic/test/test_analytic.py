@@ -13,10 +13,10 @@ import scipy.integrate
 import scipy.linalg
 from numpy.testing import assert_allclose
 
+from rins_analytic import linear as an
 from rins_common import earth
 from rins_common.site import Site
 from rins_common.units import DEG_H, DEG_RTH, NS, UG_RTHZ
-from rins_analytic import linear as an
 from rins_tools.scenario import load_scenario
 
 SITE = Site()

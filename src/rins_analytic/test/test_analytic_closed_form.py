@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from rins_analytic import closed_form as cf
+from rins_analytic import linear as an
 from rins_common.site import Site
 from rins_common.units import ARCSEC, DEG_H
-from rins_analytic import linear as an
-from rins_analytic import closed_form as cf
-from rins_tools.scenario import load_scenario
 from rins_kinematics.schedule import none, yuan16
+from rins_tools.scenario import load_scenario
 
 SITE = Site()
 FR = cf.Frequencies.at(SITE.lat_rad)

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping, Union
+from typing import Any
 
 from .errors import UserError
 
@@ -143,10 +144,10 @@ class Section:
     """A named group of keys and sub-sections."""
 
     name: str
-    items: tuple[Union[Key, "Section"], ...]
+    items: tuple[Key | Section, ...]
     doc: str = ""
 
-    def child(self, name: str) -> Union[Key, "Section", None]:
+    def child(self, name: str) -> Key | Section | None:
         for it in self.items:
             if it.name == name:
                 return it

@@ -7,7 +7,8 @@ numba when it is installed, so the interpreted code stays the reference. Set
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, TypeVar
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 F = TypeVar("F", bound=Callable[..., Any])
 

@@ -1,8 +1,9 @@
 """The vehicle's site: a moored, level vehicle heading east (ROS-free)."""
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,5 +46,5 @@ class Site:
         return np.array([0.0, 0.0, 0.0, 1.0])
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "site") -> "Site":
+    def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "site") -> Site:
         return cls(**parse(SECTION, data, prefix))

@@ -5,14 +5,14 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import ReliabilityPolicy  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 
-from rins_common import topics  # noqa: E402
-from rins_common.ros_params import CLOCK_QOS, use_sim_clock  # noqa: E402
-from rins_common.units import NS  # noqa: E402
-from rins_tools.testing import ros_domain, ros_context, spin_until  # noqa: E402,F401  (fixture)
+from rins_common import topics
+from rins_common.ros_params import CLOCK_QOS, use_sim_clock
+from rins_common.units import NS
+from rins_tools.testing import ros_context, ros_domain, spin_until  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 

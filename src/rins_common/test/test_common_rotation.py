@@ -4,9 +4,17 @@ from __future__ import annotations
 import numpy as np
 from numpy.testing import assert_allclose
 
-from rins_common.rotation import (dcm_to_quat, qrotate_s, qtorotvec_s, quat_conj,
-                                  quat_from_rotvec, quat_mul, quat_rotate, quat_to_dcm,
-                                  quat_to_rotvec)
+from rins_common.rotation import (
+    dcm_to_quat,
+    qrotate_s,
+    qtorotvec_s,
+    quat_conj,
+    quat_from_rotvec,
+    quat_mul,
+    quat_rotate,
+    quat_to_dcm,
+    quat_to_rotvec,
+)
 
 RNG = np.random.default_rng(11)
 Q = RNG.normal(size=(200, 4))

@@ -14,8 +14,9 @@ effect are published once, latched, on ``/rins/imu/error_model``.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from rins_common.config import MISALIGNMENT_KEYS, Key, Section, parse
 
@@ -192,7 +193,7 @@ class ImuConfig:
     temperature: TemperatureConfig = field(default_factory=TemperatureConfig)
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "imu") -> "ImuConfig":
+    def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "imu") -> ImuConfig:
         """Validated config from the ``imu`` section of a scenario (or ROS parameters).
 
         Raises

@@ -70,8 +70,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from rins_common.config import MISALIGNMENT_KEYS, misalignment_matrix
 from rins_common.jit import njit
-from rins_common.units import ARCSEC, DEG_H, DEG_H_RTH, DEG_RTH, DEG_S, G0, MM_S, NS, PPM, UG, \
-    UG_RTHZ
+from rins_common.units import (
+    ARCSEC,
+    DEG_H,
+    DEG_H_RTH,
+    DEG_RTH,
+    DEG_S,
+    G0,
+    MM_S,
+    NS,
+    PPM,
+    UG,
+    UG_RTHZ,
+)
 
 from .config import AccelConfig, GyroConfig, ImuConfig, TemperatureConfig
 

@@ -50,22 +50,29 @@ from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rins_msgs.msg import FlowAck, ImuErrorModel
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, Temperature
 
 from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Key, Section
-from rins_common.ros_params import (ACK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
-                                     reject_undeclared, run_node, use_sim_clock)
+from rins_common.ros_params import (
+    ACK_QOS,
+    LATCHED_QOS,
+    SAMPLE_QOS,
+    declare_section,
+    reject_undeclared,
+    run_node,
+    use_sim_clock,
+)
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
+from rins_kinematics.truth import Truth, truth_state
+from rins_msgs.msg import FlowAck, ImuErrorModel
 from rins_turntable import config as _turntable
 
 from .config import SECTION, ImuConfig
 from .model import ImuModel, temperature_degc
-from rins_kinematics.truth import Truth, truth_state
 
 NODE_NAME = "imu_sim"
 
@@ -258,7 +265,8 @@ class ImuSimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback)."""
-    return run_node(ImuSimNode, NODE_NAME, Section("", SECTION.items + (_site.SECTION, _turntable.SECTION) + OUTPUT_SECTION.items), args)
+    items = SECTION.items + (_site.SECTION, _turntable.SECTION) + OUTPUT_SECTION.items
+    return run_node(ImuSimNode, NODE_NAME, Section("", items), args)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,9 @@
 """imu.* keys: the contract's names, validation messages, navgrade, and the docs table."""
+from importlib import resources
 from pathlib import Path
 
 import pytest
 import yaml
-from importlib import resources
 
 from rins_common.config import iter_keys
 from rins_common.errors import UserError
@@ -30,7 +30,7 @@ def test_contract_keys_exist_with_their_defaults():
 def test_every_key_name_carries_its_unit():
     units = ("_hz", "_deg_h", "_ppm", "_arcsec", "_deg_rth", "_ug", "_ug_rthz", "_s",
              "_degc", "_deg_h_rth", "_per_deg_s", "_per_g", "_per_g2", "_mm_s", "_m")
-    for path, key in iter_keys(SECTION):
+    for path, _key in iter_keys(SECTION):
         if path == "seed":
             continue
         assert path.endswith(units), path
@@ -67,7 +67,7 @@ def test_navgrade_switches_every_error_term_on():
     imu = yaml.safe_load(text)["imu"]
     cfg = ImuConfig.from_dict(imu)
     values = cfg.to_dict()
-    for path, key in iter_keys(SECTION):
+    for path, _key in iter_keys(SECTION):
         if path in ("rate_hz", "seed") or path.startswith("temperature.") \
                 or path.endswith("_tau_s"):
             continue

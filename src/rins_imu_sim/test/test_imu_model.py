@@ -16,8 +16,8 @@ from rins_common.units import ARCSEC, DEG_H, DEG_S, G0, NS, PPM, UG
 from rins_imu_sim.config import ImuConfig
 from rins_imu_sim.model import ImuModel, resolve_constants, temperature_degc
 from rins_imu_sim.timing import sample_times_ns
-from rins_kinematics.truth import Truth, rot_n_imu
 from rins_kinematics.schedule import PHASE_STOP, PHASE_TURN, yuan16
+from rins_kinematics.truth import Truth, rot_n_imu
 
 SITE = Site(36.0, 127.0, 0.0)
 SCHED = yuan16()

@@ -13,26 +13,26 @@ from numpy.testing import assert_allclose, assert_array_equal
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.exceptions import ParameterException  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rins_msgs.msg import FlowAck, ImuErrorModel  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
-from sensor_msgs.msg import Imu, NavSatFix, Temperature  # noqa: E402
+from nav_msgs.msg import Odometry
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, NavSatFix, Temperature
 
-from rins_common import topics  # noqa: E402
-from rins_common.errors import UserError  # noqa: E402
-from rins_common.site import Site  # noqa: E402
-from rins_common.timing import sample_times_ns  # noqa: E402
-from rins_common.units import DEG_RTH, NS, UG_RTHZ  # noqa: E402
-from rins_imu_sim.config import ImuConfig  # noqa: E402
-from rins_imu_sim.model import ImuModel, temperature_degc  # noqa: E402
-from rins_common.ros_params import CLOCK_QOS  # noqa: E402
-from rins_imu_sim.node import ACK_QOS, LATCHED_QOS, SAMPLE_QOS, ImuSimNode  # noqa: E402
-from rins_kinematics.truth import Truth  # noqa: E402
-from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
-from rins_kinematics.schedule import yuan16  # noqa: E402
+from rins_common import topics
+from rins_common.errors import UserError
+from rins_common.ros_params import CLOCK_QOS
+from rins_common.site import Site
+from rins_common.timing import sample_times_ns
+from rins_common.units import DEG_RTH, NS, UG_RTHZ
+from rins_imu_sim.config import ImuConfig
+from rins_imu_sim.model import ImuModel, temperature_degc
+from rins_imu_sim.node import ACK_QOS, LATCHED_QOS, SAMPLE_QOS, ImuSimNode
+from rins_kinematics.schedule import yuan16
+from rins_kinematics.truth import Truth
+from rins_msgs.msg import FlowAck, ImuErrorModel
+from rins_tools.testing import ros_context, ros_domain, spin_until, stamp_ns  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 

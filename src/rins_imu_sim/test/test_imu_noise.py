@@ -8,14 +8,14 @@ below is stated with the sigma it corresponds to.
 import numpy as np
 import pytest
 
+from rins_common.site import Site
 from rins_common.units import ARCSEC, DEG_H, DEG_H_RTH, DEG_RTH, MM_S, NS, UG_RTHZ
 from rins_imu_sim.allan import allan_deviation, gauss_markov_adev
 from rins_imu_sim.config import ImuConfig
 from rins_imu_sim.model import ImuModel
 from rins_imu_sim.timing import sample_times_ns
-from rins_kinematics.truth import Truth
-from rins_common.site import Site
 from rins_kinematics.schedule import yuan16
+from rins_kinematics.truth import Truth
 
 
 def _noise_record(imu, n):

@@ -7,8 +7,9 @@ synchroniser and the node consume.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 from rins_common.config import Key, Section, parse
 from rins_common.topics import FLOW_WINDOW_S
@@ -71,7 +72,7 @@ class InsConfig:
     clock_jump_s: float = 2.5
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "ins") -> "InsConfig":
+    def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "ins") -> InsConfig:
         """Validate ``data`` (the scenario's ``ins`` mapping or the node's parameters).
 
         Raises

@@ -24,16 +24,25 @@ Un-rotation (frames: n = ENU, v = vehicle ``base_link``, b = IMU block ``rins_im
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common.jit import njit
-from rins_common.rotation import (IDENTITY, qmul_s, qrotate_s, qrotvec_s, qtorotvec_s,
-                                  quat_conj, quat_from_rotvec, quat_mul, quat_normalize,
-                                  quat_to_rotvec)
+from rins_common.rotation import (
+    IDENTITY,
+    qmul_s,
+    qrotate_s,
+    qrotvec_s,
+    qtorotvec_s,
+    quat_conj,
+    quat_from_rotvec,
+    quat_mul,
+    quat_normalize,
+    quat_to_rotvec,
+)
 from rins_common.site import Site
 from rins_common.units import NS
 
@@ -42,7 +51,7 @@ from .strapdown import Strapdown, initial_state, output_times_ns
 
 #: Gimbal attitudes: an (N, 4) array of ``rot_vehicle_imu`` at the sample stamps, or a
 #: function of int64 stamps returning (M, 4) (e.g. ``Schedule.rot_vehicle_imu``).
-GimbalSource = Union[NDArray, Callable[[NDArray], NDArray]]
+GimbalSource = NDArray | Callable[[NDArray], NDArray]
 
 
 def vehicle_attitude(rot_n_imu: ArrayLike, rot_vehicle_imu: ArrayLike) -> NDArray:

@@ -40,7 +40,8 @@ from __future__ import annotations
 import sys
 import time
 from collections import deque
-from typing import Any, Callable, Mapping
+from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
@@ -48,22 +49,29 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rins_msgs.msg import FlowAck, GimbalState, NavError
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import String
 
+from rins_analytic.linear import CovarianceTracker
 from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Section
 from rins_common.errors import UserError
-from rins_common.ros_params import (ACK_QOS, LATCHED_QOS, SAMPLE_QOS, declare_section,
-                                     reject_undeclared, run_node, use_sim_clock)
+from rins_common.ros_params import (
+    ACK_QOS,
+    LATCHED_QOS,
+    SAMPLE_QOS,
+    declare_section,
+    reject_undeclared,
+    run_node,
+    use_sim_clock,
+)
 from rins_common.rotation import IDENTITY, quat_rotate
 from rins_common.units import DEG, NS
+from rins_msgs.msg import FlowAck, GimbalState, NavError
 
 from . import outputs
-from rins_analytic.linear import CovarianceTracker
 from .config import SECTION, InsConfig
 from .navigator import Navigator, NavSolution
 from .sync import StreamSync, TruthBuffer

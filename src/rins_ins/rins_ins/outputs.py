@@ -26,14 +26,15 @@ Conventions
 """
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common import earth
-from rins_common.rotation import quat_conj, quat_rotate, quat_to_dcm, dcm_to_rpy
+from rins_common.rotation import dcm_to_rpy, quat_conj, quat_rotate, quat_to_dcm
 from rins_common.topics import FRAME_NAV, FRAME_VEHICLE
 from rins_common.units import ARCSEC, DEG, NMI, NS
 

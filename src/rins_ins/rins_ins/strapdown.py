@@ -68,11 +68,18 @@ from numpy.typing import ArrayLike, NDArray
 from rins_common import earth
 from rins_common.earth import OMEGA_IE, normal_gravity_s, principal_radii_s
 from rins_common.jit import njit
-from rins_common.rotation import (IDENTITY, qmul_s, qnormalize_s, qrotate_s, qrotvec_s,
-                                  quat_from_rotvec, quat_mul)
+from rins_common.rotation import (
+    IDENTITY,
+    qmul_s,
+    qnormalize_s,
+    qrotate_s,
+    qrotvec_s,
+    quat_from_rotvec,
+    quat_mul,
+)
 from rins_common.site import Site
-from rins_common.units import ARCSEC
 from rins_common.timing import sample_index, sample_times_ns
+from rins_common.units import ARCSEC
 
 from .config import InsConfig
 

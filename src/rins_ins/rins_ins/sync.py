@@ -58,9 +58,15 @@ from rins_common.units import NS
 
 from .config import InsConfig
 from .navigator import slerp
-from .outputs import (STATUS_BACKWARDS, STATUS_CLOCK_JUMP, STATUS_DUPLICATE,
-                      STATUS_GIMBAL_MISSING, STATUS_IMU_GAP, STATUS_NONFINITE, Counters)
-
+from .outputs import (
+    STATUS_BACKWARDS,
+    STATUS_CLOCK_JUMP,
+    STATUS_DUPLICATE,
+    STATUS_GIMBAL_MISSING,
+    STATUS_IMU_GAP,
+    STATUS_NONFINITE,
+    Counters,
+)
 
 _IDENTITY = (0.0, 0.0, 0.0, 1.0)
 _ZERO3 = (0.0, 0.0, 0.0)

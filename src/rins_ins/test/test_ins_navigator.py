@@ -6,15 +6,26 @@ import pytest
 from numpy.testing import assert_allclose
 
 from rins_common import earth
-from rins_common.rotation import (IDENTITY, quat_conj, quat_from_rotvec, quat_mul, quat_rotate,
-                                  quat_to_rotvec)
+from rins_common.rotation import (
+    IDENTITY,
+    quat_conj,
+    quat_from_rotvec,
+    quat_mul,
+    quat_rotate,
+    quat_to_rotvec,
+)
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
-from rins_kinematics.truth import Truth, earth_rate_vehicle, specific_force_vehicle
 from rins_ins.config import InsConfig
-from rins_ins.navigator import (Navigator, gimbal_interval, slerp, unrotate_increments,
-                                 vehicle_attitude)
+from rins_ins.navigator import (
+    Navigator,
+    gimbal_interval,
+    slerp,
+    unrotate_increments,
+    vehicle_attitude,
+)
 from rins_kinematics.schedule import yuan16
+from rins_kinematics.truth import Truth, earth_rate_vehicle, specific_force_vehicle
 
 SITE = Site(36.0, 127.0, 0.0)
 SCHED = yuan16()

@@ -13,28 +13,28 @@ from numpy.testing import assert_allclose, assert_array_equal
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from nav_msgs.msg import Odometry  # noqa: E402
-from rclpy.exceptions import ParameterException  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rins_msgs.msg import FlowAck, GimbalState, NavError  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
-from sensor_msgs.msg import Imu, NavSatFix  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray
+from nav_msgs.msg import Odometry
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, NavSatFix
 
-from rins_common import topics  # noqa: E402
-from rins_common.errors import UserError  # noqa: E402
-from rins_common.site import Site  # noqa: E402
-from rins_common.timing import sample_times_ns  # noqa: E402
-from rins_common.units import DEG, DEG_H, NS  # noqa: E402
-from rins_kinematics.truth import Truth, earth_rate_vehicle  # noqa: E402
-from rins_ins import outputs  # noqa: E402
-from rins_ins.config import InsConfig  # noqa: E402
-from rins_ins.navigator import Navigator  # noqa: E402
-from rins_common.ros_params import CLOCK_QOS  # noqa: E402
-from rins_ins.node import ACK_QOS, SAMPLE_QOS, InsNode  # noqa: E402
-from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
-from rins_kinematics.schedule import yuan16  # noqa: E402
+from rins_common import topics
+from rins_common.errors import UserError
+from rins_common.ros_params import CLOCK_QOS
+from rins_common.site import Site
+from rins_common.timing import sample_times_ns
+from rins_common.units import DEG, DEG_H, NS
+from rins_ins import outputs
+from rins_ins.config import InsConfig
+from rins_ins.navigator import Navigator
+from rins_ins.node import ACK_QOS, SAMPLE_QOS, InsNode
+from rins_kinematics.schedule import yuan16
+from rins_kinematics.truth import Truth, earth_rate_vehicle
+from rins_msgs.msg import FlowAck, GimbalState, NavError
+from rins_tools.testing import ros_context, ros_domain, spin_until, stamp_ns  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 

@@ -7,11 +7,24 @@ from numpy.testing import assert_allclose
 from rins_common import earth
 from rins_common.rotation import IDENTITY, quat_from_axis_angle
 from rins_common.units import ARCSEC, DEG, NMI
-from rins_ins.outputs import (COVARIANCE_TYPE_DIAGONAL_KNOWN, COVARIANCE_TYPE_UNKNOWN,
-                              NAVSAT_STATUS_FIX, NAVSAT_STATUS_NO_FIX, STATUS_GIMBAL_MISSING,
-                              STATUS_IMU_GAP, Counters, TruthSample, diagnostic_fields,
-                              fix_fields, imu_fields, nav_error_fields, nav_errors, odom_fields,
-                              omega_nv_v, status_text)
+from rins_ins.outputs import (
+    COVARIANCE_TYPE_DIAGONAL_KNOWN,
+    COVARIANCE_TYPE_UNKNOWN,
+    NAVSAT_STATUS_FIX,
+    NAVSAT_STATUS_NO_FIX,
+    STATUS_GIMBAL_MISSING,
+    STATUS_IMU_GAP,
+    Counters,
+    TruthSample,
+    diagnostic_fields,
+    fix_fields,
+    imu_fields,
+    nav_error_fields,
+    nav_errors,
+    odom_fields,
+    omega_nv_v,
+    status_text,
+)
 
 LAT, LON, H = 36.0 * DEG, 127.0 * DEG, 10.0
 TRUTH = TruthSample(LAT, LON, H)

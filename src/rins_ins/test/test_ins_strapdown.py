@@ -14,20 +14,21 @@ from scipy.integrate import quad
 from rins_common import earth
 from rins_common.rotation import quat_conj, quat_from_rotvec, quat_mul, quat_to_rotvec
 from rins_common.site import Site
-from rins_common.units import ARCSEC, DEG_H, HOUR
 from rins_common.timing import sample_times_ns
-from rins_kinematics.truth import Truth
+from rins_common.units import ARCSEC, DEG_H, HOUR
 from rins_ins.config import InsConfig
 from rins_ins.strapdown import NavState, Strapdown, initial_state, output_times_ns
 from rins_kinematics.schedule import none, yuan16
+from rins_kinematics.truth import Truth
 
 SITE = Site(36.0, 127.0, 0.0)
 RATE_HZ = 100.0
 
 
-def run(schedule, hours, cfg=InsConfig(), gyro_bias_x=0.0, chunk=200_000, site=SITE,
+def run(schedule, hours, cfg=None, gyro_bias_x=0.0, chunk=200_000, site=SITE,
         rate_hz=RATE_HZ):
     """Navigate the block of ``schedule`` for ``hours``; outputs concatenated."""
+    cfg = InsConfig() if cfg is None else cfg
     truth = Truth(schedule, site)
     sd = Strapdown(initial_state(site, cfg), cfg, height_ref_m=site.height_m)
     n = int(round(hours * HOUR * rate_hz))

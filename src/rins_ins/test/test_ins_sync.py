@@ -8,13 +8,19 @@ from numpy.testing import assert_allclose, assert_array_equal
 from rins_common.rotation import quat_conj, quat_mul, quat_to_rotvec
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
-from rins_kinematics.truth import Truth
 from rins_ins.config import InsConfig
 from rins_ins.navigator import Navigator
-from rins_ins.outputs import (STATUS_BACKWARDS, STATUS_CLOCK_JUMP, STATUS_DUPLICATE,
-                              STATUS_GIMBAL_MISSING, STATUS_IMU_GAP, STATUS_NONFINITE)
+from rins_ins.outputs import (
+    STATUS_BACKWARDS,
+    STATUS_CLOCK_JUMP,
+    STATUS_DUPLICATE,
+    STATUS_GIMBAL_MISSING,
+    STATUS_IMU_GAP,
+    STATUS_NONFINITE,
+)
 from rins_ins.sync import StreamSync, TruthBuffer
 from rins_kinematics.schedule import yuan16
+from rins_kinematics.truth import Truth
 
 RATE = 100.0
 SCHED = yuan16()

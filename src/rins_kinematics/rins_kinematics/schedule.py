@@ -35,9 +35,10 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import yaml
@@ -240,7 +241,7 @@ class Schedule:
     # -- construction -----------------------------------------------------------------
     @classmethod
     def from_steps(cls, name: str, steps: Iterable[Step | Mapping[str, Any]],
-                   where: str = "turntable schedule", description: str = "") -> "Schedule":
+                   where: str = "turntable schedule", description: str = "") -> Schedule:
         """Validated schedule from :class:`Step` objects or their mappings (YAML).
 
         Error messages read ``{where}: steps[i].key: value ...; expected ...``.

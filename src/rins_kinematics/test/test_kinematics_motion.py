@@ -6,11 +6,15 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from rins_common.rotation import (quat_conj, quat_from_axis_angle, quat_mul, quat_to_dcm,
-                                  quat_to_rotvec)
+from rins_common.rotation import (
+    quat_conj,
+    quat_from_axis_angle,
+    quat_mul,
+    quat_to_dcm,
+    quat_to_rotvec,
+)
 from rins_common.units import DAY, DEG, NS
-from rins_kinematics.schedule import (INNER, OUTER, PHASE_STOP, PHASE_TURN, Schedule,
-                                     none, yuan16)
+from rins_kinematics.schedule import INNER, OUTER, PHASE_STOP, PHASE_TURN, Schedule, none, yuan16
 
 W_R = 12.0 * DEG
 X = np.array([1.0, 0.0, 0.0])

@@ -15,8 +15,8 @@ from rins_common.rotation import quat_conj, quat_rotate, quat_to_dcm
 from rins_common.site import Site
 from rins_common.units import DEG, NS
 from rins_imu_sim.timing import sample_times_ns
-from rins_kinematics.truth import Truth, rot_n_imu, truth_increments, truth_state
 from rins_kinematics.schedule import PHASE_TURN, none, yuan16
+from rins_kinematics.truth import Truth, rot_n_imu, truth_increments, truth_state
 
 SITE = Site(36.0, 127.0, 0.0)
 # The tolerances of the issue: delta-theta 1e-13 rad, delta-v 1e-11 m/s per sample.

@@ -1,1 +1,3 @@
-"""Tools of rins: the ./rins command line, the orchestrator of a run, the MCAP recorder and player, the batch engine and the reports."""
+"""Tools of rins: the ./rins command line, the orchestrator of a run, the MCAP recorder and
+player, the batch engine and the reports.
+"""

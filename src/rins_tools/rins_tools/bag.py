@@ -22,10 +22,11 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping, Sequence
+from typing import Any
 
 from rins_common import topics as T
 from rins_common.errors import UserError
@@ -61,8 +62,14 @@ class QosSpec:
 
     def to_rosbags(self) -> Any:
         """The matching ``rosbags.interfaces.Qos`` (as stored in metadata.yaml)."""
-        from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                        QosReliability, QosTime)
+        from rosbags.interfaces import (
+            Qos,
+            QosDurability,
+            QosHistory,
+            QosLiveliness,
+            QosReliability,
+            QosTime,
+        )
 
         zero = QosTime(0, 0)  # 0 = rmw's "unspecified/infinite" for these durations
         return Qos(
@@ -132,7 +139,7 @@ def msg_dir() -> Path:
         installed = Path(get_package_share_directory("rins_msgs")) / "msg"
         if any(installed.glob("*.msg")):
             return installed
-    except Exception:  # noqa: BLE001  (ament_index missing or rins_msgs not installed)
+    except Exception:
         pass
     source = Path(__file__).resolve().parents[2] / "rins_msgs" / "msg"
     if any(source.glob("*.msg")):
@@ -165,7 +172,7 @@ def _first_field_is_stamp(msgtype: str) -> bool:
     return ref in ("std_msgs/msg/Header", "builtin_interfaces/msg/Time")
 
 
-@lru_cache(maxsize=None)
+@cache
 def has_stamp(msgtype: str) -> bool:
     """Whether :func:`stamp_ns` applies to messages of ``msgtype``."""
     try:
@@ -275,7 +282,7 @@ class BagWriter:
             self._closed = True
             self._writer.close()
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> BagWriter:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -320,7 +327,7 @@ class Bag:
         try:
             self._reader = Reader(p)
             self._reader.open()
-        except Exception as exc:  # noqa: BLE001  (rosbags raises several kinds)
+        except Exception as exc:
             raise UserError(f"bag {str(p)!r} cannot be read: it is truncated or corrupted "
                             f"({_reason(exc)})") from None
         self._conns = {c.topic: c for c in self._reader.connections}
@@ -335,7 +342,7 @@ class Bag:
                 for c in self._reader.connections:
                     if c.msgtype in missing_types and c.msgdef.data:
                         store.register(get_types_from_msg(c.msgdef.data, c.msgtype))
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise UserError(f"bag {str(p)!r}: cannot decode its message definitions "
                             f"({_reason(exc)})") from None
 
@@ -394,7 +401,7 @@ class Bag:
                     yield conn.topic, t_ns, store.deserialize_cdr(data, conn.msgtype)
         except UserError:
             raise
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise UserError(f"bag {str(self.path)!r} is corrupted: reading failed "
                             f"({_reason(exc)})") from None
         # A damaged chunk without a checksum can end early without an error (rosbags
@@ -419,7 +426,7 @@ class Bag:
             if i % every == 0 or i == n - 1:
                 try:
                     yield t_ns, deserialize(data, msgtype)
-                except Exception as exc:  # noqa: BLE001
+                except Exception as exc:
                     raise UserError(f"bag {str(self.path)!r} is corrupted: a {topic} "
                                     f"message does not decode ({_reason(exc)})") from None
 
@@ -450,7 +457,7 @@ class Bag:
     def close(self) -> None:
         self._reader.close()
 
-    def __enter__(self) -> "Bag":
+    def __enter__(self) -> Bag:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -514,7 +521,7 @@ def recover(path: str | Path) -> dict[str, int]:
                 pass  # the cut-off end of the file: keep what came before
         writer.close()
     except BaseException:
-        writer._writer.abort()  # noqa: SLF001
+        writer._writer.abort()
         import shutil
         shutil.rmtree(tmp, ignore_errors=True)
         raise

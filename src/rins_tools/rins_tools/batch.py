@@ -19,20 +19,20 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Callable, Iterator
 
 import numpy as np
 from numpy.typing import NDArray
 
+from rins_common.timing import sample_counts, sample_index, sample_times_ns
 from rins_common.units import NS
 from rins_imu_sim.model import ImuModel
-from rins_common.timing import sample_counts, sample_index, sample_times_ns
-from rins_kinematics.truth import Truth, truth_state
 from rins_ins.navigator import Navigator, NavSolution
 from rins_ins.outputs import TruthSample, nav_errors
-from rins_turntable.encoder import EncoderModel
 from rins_kinematics.schedule import GimbalSample
+from rins_kinematics.truth import Truth, truth_state
+from rins_turntable.encoder import EncoderModel
 
 from .scenario import Scenario
 
@@ -82,12 +82,12 @@ class NavErrors:
     def gimbal_missing(self) -> NDArray:
         return np.zeros(len(self.t_ns), dtype=np.int64)
 
-    def select(self, keys: tuple[str, ...]) -> "NavErrors":
+    def select(self, keys: tuple[str, ...]) -> NavErrors:
         """The same stamps with only the columns ``keys``."""
         return NavErrors(self.t_ns, {k: self.fields[k] for k in keys}, self.imu_samples)
 
     @classmethod
-    def concatenate(cls, parts: list["NavErrors"]) -> "NavErrors":
+    def concatenate(cls, parts: list[NavErrors]) -> NavErrors:
         if not parts:
             return cls(np.zeros(0, dtype=np.int64), {}, np.zeros(0, dtype=np.int64))
         keys = parts[0].fields.keys()
@@ -180,7 +180,7 @@ class BatchEngine:
 def simulate(scenario: Scenario, chunk_samples: int = DEFAULT_CHUNK,
              on_chunk: Callable[[Chunk], None] | None = None,
              progress: Callable[[float, float], None] | None = None,
-             engine: "BatchEngine | None" = None,
+             engine: BatchEngine | None = None,
              keep: tuple[str, ...] = KEEP_COLUMNS) -> BatchResult:
     """Run a scenario in batch; return the errors at every output stamp.
 

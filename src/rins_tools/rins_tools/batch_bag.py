@@ -7,16 +7,17 @@ messages); the gimbal state is written at the output rate for the report's timel
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
-from rins_common import topics as T
-from rins_kinematics.truth import truth_state
-from rins_ins import outputs as O
 from rins_analytic.linear import CovarianceTracker
+from rins_common import topics as T
+from rins_ins import outputs as O
 from rins_kinematics.schedule import GimbalSample
+from rins_kinematics.truth import truth_state
 
 from .bag import BagWriter, typestore
 from .batch import Chunk

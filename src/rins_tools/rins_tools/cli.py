@@ -22,7 +22,7 @@ import argparse
 import importlib
 import importlib.util
 import sys
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 from rins_common.errors import UserError
 

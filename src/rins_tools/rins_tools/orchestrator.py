@@ -44,9 +44,10 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 from rins_common import topics as T
 from rins_common.timing import sample_index, stamp_ns
@@ -124,7 +125,7 @@ def node_command(spec: NodeSpec, args: Sequence[str] = ()) -> list[str]:
         exe = Path(get_package_prefix(spec.package)) / "lib" / spec.package / spec.executable
         if exe.is_file() and os.access(exe, os.X_OK):
             return [str(exe), *args]
-    except Exception:  # noqa: BLE001  (package not installed: fall back to the module)
+    except Exception:
         pass
     return [sys.executable, "-m", spec.module, *args]
 
@@ -157,7 +158,7 @@ class Child:
         self.spec = spec
         self.cmd = list(cmd)
         self.log_path = log_path
-        self._log = open(log_path, "wb")  # noqa: SIM115  (kept open for the child's life)
+        self._log = open(log_path, "wb")
         self.proc = subprocess.Popen(
             self.cmd, stdin=subprocess.DEVNULL, stdout=self._log, stderr=subprocess.STDOUT,
             env=dict(env), cwd=cwd, start_new_session=True, preexec_fn=_die_with_parent)
@@ -446,7 +447,7 @@ class Signals:
         self.received: list[int] = []
         self._old: dict[int, Any] = {}
 
-    def __enter__(self) -> "Signals":
+    def __enter__(self) -> Signals:
         for s in (signal.SIGINT, signal.SIGTERM):
             self._old[s] = signal.signal(s, self._handler)
         return self
@@ -928,7 +929,7 @@ def execute(s: Session) -> int:
         where_fn = None
         try:
             where_fn = gimbal_where(scn.turntable.schedule())
-        except Exception:  # noqa: BLE001  (progress only: a schedule file may be gone)
+        except Exception:
             where_fn = None
         progress = Progress(s.end_ns / NS)
         env = domain_env(domain_id)
@@ -978,7 +979,7 @@ def _conclude(s: Session, o: Outcome, work: Path, log_dir: Path) -> int:
                 counts = B.recover(s.bag_dir)
                 print(f"rins: the recorder did not close the bag; recovered "
                       f"{sum(counts.values())} messages up to the crash", file=sys.stderr)
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:
                 print(f"rins: cannot recover the bag {s.bag_dir}: {exc}", file=sys.stderr)
         bag_ok = (s.bag_dir / "metadata.yaml").exists()
         if s.bag_dir.exists():
@@ -1024,7 +1025,7 @@ def _conclude(s: Session, o: Outcome, work: Path, log_dir: Path) -> int:
                 files = write_report(s.bag_dir, s.bag_dir / "report")  # type: ignore[operator]
                 print(f"rins: report: {len(files)} plots in {s.bag_dir / 'report'}",
                       file=sys.stderr)
-            except Exception as exc:  # noqa: BLE001  (plots are a bonus, not the run)
+            except Exception as exc:
                 print(f"rins: report plots not written: {type(exc).__name__}: {exc}",
                       file=sys.stderr)
     if s.json_path:

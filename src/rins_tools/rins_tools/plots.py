@@ -13,9 +13,10 @@ Example
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -64,7 +65,7 @@ class Series:
 
     @classmethod
     def from_metres(cls, label: str, t_s: ArrayLike, north_m: ArrayLike | None,
-                    east_m: ArrayLike | None, site=None, **style: Any) -> "Series":
+                    east_m: ArrayLike | None, site=None, **style: Any) -> Series:
         """Series from metre errors; arc seconds derived with the site's radii."""
         n = None if north_m is None else np.asarray(north_m, dtype=float)
         e = None if east_m is None else np.asarray(east_m, dtype=float)

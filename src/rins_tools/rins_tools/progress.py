@@ -13,7 +13,8 @@ import math
 import sys
 import time
 from collections import deque
-from typing import Callable, TextIO
+from collections.abc import Callable
+from typing import TextIO
 
 #: Terminal refresh period [s] and the wall span of the speed average [s].
 REFRESH_S = 0.25

@@ -39,8 +39,9 @@ import os
 import signal
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 from rins_common import topics as T
 from rins_common.errors import UserError
@@ -137,7 +138,7 @@ class Recorder:
             return
         try:
             self.writer.add_topic(topic, msgtype, qos)
-        except Exception as exc:  # noqa: BLE001  (unknown to the typestore)
+        except Exception as exc:
             self.log.warning(f"not recording {topic} ({msgtype}): {exc}")
             return
         self._subs[topic] = self.node.create_subscription(
@@ -221,7 +222,7 @@ class Recorder:
             self.custom.setdefault("rins.wall_s",
                                    f"{self.last_rx_wall - self.first_clock_wall:.6f}")
         for k, v in self.custom.items():
-            self.writer._writer.set_custom_data(k, v)  # noqa: SLF001
+            self.writer._writer.set_custom_data(k, v)
         self.writer.close()
 
 
@@ -317,14 +318,14 @@ def _run(rec: Recorder, context: Any, stop: dict[str, int]) -> int:
             executor.spin_once(timeout_sec=0.02)
         if rec.imu_count:
             rec.ack()
-    except Exception as exc:  # noqa: BLE001  (e.g. disk full: say it, still try to close)
+    except Exception as exc:
         print(f"recorder: recording failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         status = 1
     finally:
         executor.shutdown(timeout_sec=0.5)
         try:
             rec.close()
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             print(f"recorder: cannot close the bag: {type(exc).__name__}: {exc}",
                   file=sys.stderr)
             status = 1

@@ -25,7 +25,6 @@ import numpy as np
 import yaml
 
 from rins_common import topics as T
-from rins_common.errors import UserError
 from rins_common.units import DEG, NS
 
 from . import bag as B

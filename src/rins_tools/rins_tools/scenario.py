@@ -8,16 +8,24 @@ Unknown keys are errors, never ignored.
 """
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import yaml
 
 from rins_common import site as _site
-from rins_common.config import (MISALIGNMENT_KEYS, Key, Section, find_key, parse, parse_duration,
-                                 set_dotted)
+from rins_common.config import (
+    MISALIGNMENT_KEYS,
+    Key,
+    Section,
+    find_key,
+    parse,
+    parse_duration,
+    set_dotted,
+)
 from rins_common.errors import UserError
 from rins_imu_sim import config as _imu
 from rins_ins import config as _ins

@@ -24,9 +24,10 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,7 +75,7 @@ class ErrorSeries:
         return int(self.t_ns.shape[0])
 
     @classmethod
-    def from_records(cls, records: Iterable[Any]) -> "ErrorSeries":
+    def from_records(cls, records: Iterable[Any]) -> ErrorSeries:
         """Columns from NavError-like objects (rclpy or rosbags messages, or anything
         with the NavError field names and ``header.stamp``)."""
         rows = [(r.header.stamp.sec * NS + r.header.stamp.nanosec, r.lat_error_m, r.lon_error_m,
@@ -82,7 +83,7 @@ class ErrorSeries:
         return cls.from_rows(rows)
 
     @classmethod
-    def from_rows(cls, rows: list[tuple]) -> "ErrorSeries":
+    def from_rows(cls, rows: list[tuple]) -> ErrorSeries:
         """Columns from ``(t_ns, lat_m, lon_m, radial_m, status, imu_samples,
         gimbal_missing)`` tuples."""
         if not rows:
@@ -97,7 +98,7 @@ class ErrorSeries:
                    gimbal_missing=np.asarray(cols[6], dtype=np.int64))
 
     @classmethod
-    def empty(cls) -> "ErrorSeries":
+    def empty(cls) -> ErrorSeries:
         z = np.zeros(0)
         zi = np.zeros(0, dtype=np.int64)
         return cls(zi, z, z, z, zi, zi, zi)

@@ -2,8 +2,8 @@
 into a ``conftest.py``: ``from rins_tools.testing import ros_domain``)."""
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Iterator
 
 import pytest
 

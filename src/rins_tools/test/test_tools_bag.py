@@ -17,9 +17,10 @@ NS = 1_000_000_000
 
 def _imu(k: int, rate_hz: float = 10.0):
     """A sensor_msgs/Imu rosbags object stamped at sample k of ``rate_hz``."""
-    from rosbags.typesys.stores.ros2_jazzy import (
-        builtin_interfaces__msg__Time as Time, geometry_msgs__msg__Quaternion as Q,
-        geometry_msgs__msg__Vector3 as V, std_msgs__msg__Header as H)
+    from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
+    from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Quaternion as Q
+    from rosbags.typesys.stores.ros2_jazzy import geometry_msgs__msg__Vector3 as V
+    from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as H
 
     t_ns = round(k * NS / rate_hz)
     Imu = B.message_class("sensor_msgs/msg/Imu")
@@ -141,7 +142,7 @@ def test_corrupted_chunk_is_a_user_error(tmp_path):
 def test_recover_keeps_everything_flushed_before_the_crash(tmp_path):
     p = tmp_path / "b"
     w = _write(p, n=400, flush_at=250, close=False)
-    w._writer.storage.bio.flush()  # what the OS has of a killed writer  # noqa: SLF001
+    w._writer.storage.bio.flush()  # what the OS has of a killed writer
     counts = B.recover(p)
     # messages up to the explicit flush are safe; the pending chunk after it is lost
     assert counts[T.IMU_RAW] == 250

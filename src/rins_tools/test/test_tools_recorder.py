@@ -10,13 +10,13 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from rclpy.context import Context  # noqa: E402
-from rclpy.node import Node  # noqa: E402
+from rclpy.context import Context
+from rclpy.node import Node
 
-from rins_common import topics as T  # noqa: E402
-from rins_tools import bag as B  # noqa: E402
-from rins_tools.recorder import Recorder, make_executor  # noqa: E402
-from rins_tools.testing import ros_domain  # noqa: E402,F401  (fixture)
+from rins_common import topics as T
+from rins_tools import bag as B
+from rins_tools.recorder import Recorder, make_executor
+from rins_tools.testing import ros_domain  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 
@@ -26,9 +26,10 @@ NS = 1_000_000_000
 @pytest.fixture
 def graph(ros_domain, tmp_path):
     """A recorder and a fake producer node, each in its own context, on one executor each."""
-    from rins_msgs.msg import FlowAck
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
+
+    from rins_msgs.msg import FlowAck
 
     contexts = []
     for _ in range(2):

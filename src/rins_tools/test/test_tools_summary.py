@@ -11,8 +11,14 @@ from numpy.testing import assert_allclose
 
 from rins_common.errors import UserError
 from rins_common.units import NMI
-from rins_tools.summary import (CONTRACT_KEYS, ErrorSeries, check_json_target,
-                                format_summary, summarize, write_json)
+from rins_tools.summary import (
+    CONTRACT_KEYS,
+    ErrorSeries,
+    check_json_target,
+    format_summary,
+    summarize,
+    write_json,
+)
 
 
 def _record(t_s: float, lat: float, lon: float, status: int = 0, imu: int = 0,

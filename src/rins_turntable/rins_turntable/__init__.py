@@ -1,1 +1,3 @@
-"""Dual-axis gimbal (turntable) of the rotational INS: the encoder model and the turntable node publishing the gimbal state and joint states of a rins_kinematics schedule."""
+"""Dual-axis gimbal (turntable) of the rotational INS: the encoder model and the turntable node
+publishing the gimbal state and joint states of a rins_kinematics schedule.
+"""

@@ -7,13 +7,14 @@ The keys are declared once here (:data:`SECTION`): they validate scenario YAML a
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from rins_common.config import Key, Section, parse
 from rins_common.errors import UserError
-
 from rins_kinematics import schedule as _schedule
+
 from .encoder import EncoderModel
 
 SECTION = Section("turntable", (
@@ -65,7 +66,7 @@ class TurntableConfig:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "turntable"
-                  ) -> "TurntableConfig":
+                  ) -> TurntableConfig:
         """Validated config from the ``turntable`` mapping of a scenario (or node parameters).
 
         Raises

@@ -25,7 +25,6 @@ from numpy.typing import ArrayLike, NDArray
 from rins_common.errors import UserError
 from rins_common.rotation import quat_from_axis_angle, quat_mul
 from rins_common.units import ARCSEC, NS
-
 from rins_kinematics.schedule import INNER, OUTER, GimbalSample, Schedule
 
 _X = np.array([1.0, 0.0, 0.0])

@@ -29,19 +29,25 @@ import sys
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rins_msgs.msg import FlowAck, GimbalState
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
 from rins_common import topics
 from rins_common.config import Key, Section
-from rins_common.ros_params import (ACK_QOS, SAMPLE_QOS, declare_section, reject_undeclared,
-                                     run_node, use_sim_clock)
+from rins_common.ros_params import (
+    ACK_QOS,
+    SAMPLE_QOS,
+    declare_section,
+    reject_undeclared,
+    run_node,
+    use_sim_clock,
+)
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import NS
+from rins_kinematics.schedule import JOINT_NAMES, GimbalSample
+from rins_msgs.msg import FlowAck, GimbalState
 
 from .config import SECTION, TurntableConfig
-from rins_kinematics.schedule import JOINT_NAMES, GimbalSample
 
 NODE_NAME = "turntable"
 

@@ -10,8 +10,8 @@ from numpy.testing import assert_allclose, assert_array_equal
 from rins_common.errors import UserError
 from rins_common.rotation import quat_conj, quat_mul, quat_to_rotvec
 from rins_common.units import ARCSEC, DEG, NS
-from rins_turntable.encoder import EncoderModel, gimbal_kinematics
 from rins_kinematics.schedule import yuan16
+from rins_turntable.encoder import EncoderModel, gimbal_kinematics
 
 FIELDS = [f.name for f in dataclasses.fields(yuan16().state(0))]
 

@@ -12,20 +12,20 @@ from numpy.testing import assert_array_equal
 rclpy = pytest.importorskip("rclpy")
 pytest.importorskip("rins_msgs.msg")  # built by ./rins (colcon)
 
-from rclpy.exceptions import ParameterException  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rins_msgs.msg import FlowAck, GimbalState  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 
-from rins_common import topics  # noqa: E402
-from rins_common.errors import UserError  # noqa: E402
-from rins_common.units import NS  # noqa: E402
-from rins_tools.testing import ros_domain, ros_context, spin_until, stamp_ns  # noqa: E402,F401  (fixture)
-from rins_common.ros_params import CLOCK_QOS  # noqa: E402
-from rins_turntable.node import ACK_QOS, SAMPLE_QOS, TurntableNode  # noqa: E402
-from rins_kinematics.schedule import yuan16  # noqa: E402
+from rins_common import topics
+from rins_common.errors import UserError
+from rins_common.ros_params import CLOCK_QOS
+from rins_common.units import NS
+from rins_kinematics.schedule import yuan16
+from rins_msgs.msg import FlowAck, GimbalState
+from rins_tools.testing import ros_context, ros_domain, spin_until, stamp_ns  # noqa: F401  (fixture)
+from rins_turntable.node import ACK_QOS, SAMPLE_QOS, TurntableNode
 
 pytestmark = pytest.mark.ros
 

@@ -324,7 +324,7 @@ def default_out_dir(scenario_name: str) -> Path:
     """``bags/analysis-<scenario>-<UTC time>/`` under the repository (``$RINS_ROOT``) or
     the working directory."""
     root = Path(os.environ.get("RINS_ROOT", "."))
-    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%SZ")
     safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in scenario_name)
     return root / "bags" / f"analysis-{safe}-{stamp}"
 

@@ -4,14 +4,14 @@ from __future__ import annotations
 import argparse
 
 
-def cmd_scenarios(args: argparse.Namespace) -> int:  # noqa: ARG001  (no options)
+def cmd_scenarios(args: argparse.Namespace) -> int:
     from rins_kinematics.schedule import BUILTIN
 
     from ..scenario import DEFAULT_SCENARIO, builtin_names
 
     names = builtin_names()
     width = max((len(n) for n in names), default=0)
-    print(f"Built-in scenarios (--scenario NAME; * = the default of './rins run'):")
+    print("Built-in scenarios (--scenario NAME; * = the default of './rins run'):")
     for name, desc in names.items():
         mark = "*" if name == DEFAULT_SCENARIO else " "
         print(f" {mark} {name:<{width}}  {desc}")

@@ -27,7 +27,7 @@ class _CountReport:
     def __init__(self) -> None:
         self.line = ""
 
-    def pytest_terminal_summary(self, terminalreporter, exitstatus, config):  # noqa: D401
+    def pytest_terminal_summary(self, terminalreporter, exitstatus, config):
         stats = terminalreporter.stats
         counts = {k: len(stats.get(k, []))
                   for k in ("passed", "failed", "error", "skipped", "xfailed", "xpassed")}
