@@ -19,8 +19,8 @@ import time
 
 import numpy as np
 
+import rins_analytic as an
 from rins_analytic import closed_form as cf
-from rins_analytic import linear as an
 from rins_common import earth
 from rins_common.units import DEG_H, NS
 from rins_tools.scenario import load_scenario

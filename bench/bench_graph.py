@@ -92,7 +92,7 @@ class CpuSampler(threading.Thread):
 def _role(cmd: list[bytes]) -> str:
     text = b" ".join(cmd).decode(errors="replace")
     for exe, role in (("turntable_node", "turntable"), ("imu_sim_node", "imu_sim"),
-                      ("ins_node", "ins"), ("recorder", "recorder"),
+                      ("emulated_ins", "ins"), ("recorder", "recorder"),
                       ("rins_tools.cli", "orchestrator")):
         if exe in text:
             return role
@@ -182,7 +182,7 @@ def latency_case(duration_s: float, rate: float, output_hz: float, hops: bool = 
     with the IMU sample that produced it): IMU stamp -> INS output latency. ``hops``: the
     observer also takes the IMU and gimbal samples (one more subscriber on each, so a
     little more load) and the latency is split into its legs."""
-    from rins_tools.domain import acquire_domain, release_domain
+    from rins_common.domain import acquire_domain, release_domain
 
     tag = uuid.uuid4().hex
     domain, lock = acquire_domain()

@@ -1,18 +1,12 @@
-"""Fixtures of the end-to-end tests (tests/).
-
-``ros_domain``: a private ROS_DOMAIN_ID, reserved with a lock file under /tmp so that
-parallel test runs never share one, and ``env``, the environment for subprocesses on it
-(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). The logic lives in ``rins_tools.domain`` so the
-orchestrator of ``./rins run`` uses the same.
-"""
+"""Fixtures of the end-to-end tests (tests/): ``repo_root``. ``ros_domain`` and
+``ros_context`` (a private ROS domain, an rclpy context on one) come from the repository's
+root ``conftest.py``, which applies to every test directory."""
 from __future__ import annotations
 
 import os
 import pathlib
 
 import pytest
-
-from rins_tools.testing import RosDomain, ros_context, ros_domain  # noqa: F401  (fixtures)
 
 REPO_ROOT = pathlib.Path(os.environ.get("RINS_ROOT", pathlib.Path(__file__).resolve().parents[1]))
 

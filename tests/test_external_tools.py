@@ -55,7 +55,7 @@ LISTENER = textwrap.dedent("""
 
 @pytest.fixture(scope="module")
 def outside_run(tmp_path_factory):
-    from rins_tools.domain import acquire_domain, domain_env, release_domain
+    from rins_common.domain import acquire_domain, domain_env, release_domain
 
     tmp = tmp_path_factory.mktemp("external")
     domain_id, lock = acquire_domain()

@@ -188,7 +188,7 @@ def payloads(bag_dir: Path, topic: str) -> list[tuple[int, bytes]]:
 
 # ------------------------------------------------------------------ kill -9 of a node
 KILL_CASES = [
-    pytest.param("ins", "ins_node", id="ins"),
+    pytest.param("ins", "emulated_ins", id="ins"),
     pytest.param("turntable", "turntable_node", id="turntable", marks=pytest.mark.slow),
     pytest.param("imu", "imu_sim_node", id="imu", marks=pytest.mark.slow),
     pytest.param("recorder", "recorder", id="recorder", marks=pytest.mark.slow),

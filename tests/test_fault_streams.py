@@ -51,6 +51,7 @@ from sensor_msgs.msg import Imu, NavSatFix
 
 from rins_common import topics
 from rins_common.site import Site
+from rins_common.testing import header_stamp_ns, spin_until
 from rins_common.timing import sample_times_ns
 from rins_common.units import DEG_H, NS
 from rins_ins import outputs
@@ -60,7 +61,6 @@ from rins_ins.sync import StreamSync
 from rins_kinematics.schedule import yuan16
 from rins_kinematics.truth import Truth
 from rins_msgs.msg import FlowAck, GimbalState, NavError
-from rins_tools.testing import spin_until, stamp_ns
 
 pytestmark = pytest.mark.ros
 
@@ -300,8 +300,8 @@ def feed_ins(ctx, ros_domain, msgs: list[Msg]) -> Result:
         end = (seconds[-1] - epoch_start) * NS
         prod.publish_clock(end + NS)
         assert spin_until(ex, lambda: len(prod.errors) >= len(seconds)  # 1 Hz outputs
-                          and stamp_ns(prod.errors[-1]) == end), (
-            [stamp_ns(e) for e in prod.errors])
+                          and header_stamp_ns(prod.errors[-1]) == end), (
+            [header_stamp_ns(e) for e in prod.errors])
         spin_until(ex, lambda: False, timeout_s=0.3)   # stragglers would show here
         alive = proc.poll() is None
     finally:
@@ -336,7 +336,7 @@ def diag_values(d: DiagnosticArray) -> dict[str, str]:
 def check_common(res: Result, fault: str, msgs: list[Msg]) -> None:
     """Flag, counters, diagnostics, liveness and the core's numbers."""
     flag, (counter, count) = FLAG[fault], COUNTER[fault]
-    stamps = [stamp_ns(e) for e in res.errors]
+    stamps = [header_stamp_ns(e) for e in res.errors]
     # the node kept running and publishing: one NavError per simulated second, in order
     assert res.alive_at_end, res.log
     assert res.exit_code == 0, res.log
@@ -359,7 +359,7 @@ def check_common(res: Result, fault: str, msgs: list[Msg]) -> None:
     ref = core_errors(msgs)
     seen: dict[int, int] = {}
     for e in res.errors:
-        t = stamp_ns(e)
+        t = header_stamp_ns(e)
         r = ref[t][seen.get(t, 0)]
         seen[t] = seen.get(t, 0) + 1
         # the node navigates in other chunks than the core: chunking invariance (1e-12
@@ -376,12 +376,12 @@ def test_fault_in_stream(ctx, ros_domain, fault):
     res = feed_ins(ctx, ros_domain, msgs)
     check_common(res, fault, msgs)
     flag = FLAG[fault]
-    stamps = [stamp_ns(e) for e in res.errors]
+    stamps = [header_stamp_ns(e) for e in res.errors]
     assert stamps == [s * NS for s in range(1, SECONDS + 1)]
     # detected: flagged on the output that covers the fault, and only there
-    flagged = [stamp_ns(e) // NS for e in res.errors if e.status & flag]
-    assert flagged == [FAULT_SECOND], [(stamp_ns(e) / NS, e.status) for e in res.errors]
-    others = [e.status for e in res.errors if stamp_ns(e) // NS != FAULT_SECOND]
+    flagged = [header_stamp_ns(e) // NS for e in res.errors if e.status & flag]
+    assert flagged == [FAULT_SECOND], [(header_stamp_ns(e) / NS, e.status) for e in res.errors]
+    others = [e.status for e in res.errors if header_stamp_ns(e) // NS != FAULT_SECOND]
     assert all(s == NavError.STATUS_OK for s in others), others
     # consumed samples: every published valid sample (a dropped one is not consumed)
     lost = {"gap": GAP_SAMPLES, "nan": 1, "inf": 1}.get(fault, 0)
@@ -410,10 +410,10 @@ def test_clock_jump_back_restarts_navigation(ctx, ros_domain):
     second epoch's outputs are those of a fresh INS started there."""
     msgs = faulty_stream("clock-jump")
     res = feed_ins(ctx, ros_domain, msgs)
-    stamps = [stamp_ns(e) // NS for e in res.errors]
+    stamps = [header_stamp_ns(e) // NS for e in res.errors]
     assert stamps == [1, 2, 3, 4, 1, 2, 3], stamps
     jumped = [i for i, e in enumerate(res.errors) if e.status & NavError.STATUS_CLOCK_JUMP]
-    assert jumped == [4], [(stamp_ns(e) / NS, e.status) for e in res.errors]
+    assert jumped == [4], [(header_stamp_ns(e) / NS, e.status) for e in res.errors]
     assert res.errors[4].status == NavError.STATUS_CLOCK_JUMP, res.errors[4].status
     assert all(e.status == NavError.STATUS_OK for i, e in enumerate(res.errors) if i != 4), [
         e.status for e in res.errors]
@@ -427,9 +427,9 @@ def test_clock_jump_back_restarts_navigation(ctx, ros_domain):
     # the second epoch equals a fresh INS started at its first sample (the core's reset)
     ref = core_errors(msgs)
     for e in res.errors[4:]:
-        r = ref[stamp_ns(e)][-1]
+        r = ref[header_stamp_ns(e)][-1]
         assert_allclose([e.lat_error_m, e.lon_error_m], [r["lat_error_m"], r["lon_error_m"]],
-                        rtol=1e-9, atol=1e-9, err_msg=str([(stamp_ns(x) / NS, x.status)
+                        rtol=1e-9, atol=1e-9, err_msg=str([(header_stamp_ns(x) / NS, x.status)
                                                            for x in res.errors]))
     # and it has truth again (the truth buffer of the old epoch must not hide it)
     assert not any(e.status & NavError.STATUS_NO_TRUTH for e in res.errors)
@@ -461,7 +461,7 @@ def test_core_counts_a_restart_once(clock_first):
 def test_core_truth_of_a_new_epoch_is_found():
     """After a restart the truth buffer holds the new epoch's truth, whichever comes
     first: the INS's restart() or the truth streams' own jump back."""
-    from rins_ins.sync import TruthBuffer
+    from rins_ins.sync import TruthBuffer, TruthState
 
     q = np.array([0.0, 0.0, 0.0, 1.0])
     for truth_first in (False, True):
@@ -476,8 +476,8 @@ def test_core_truth_of_a_new_epoch_is_found():
             tb.restart()
         else:
             tb.restart()
-            assert tb.lookup(NS) is None           # wait for it: not missing
+            assert tb.find(NS).state is TruthState.WAIT   # wait for it: not missing
             tb.add_fix(NS, 0.6, 2.2, 10.0)
             tb.add_odom(NS, q, [0.0, 0.0, 0.0])
-        r = tb.lookup(NS)
-        assert r is not None and r is not False and r.height_m == 10.0
+        r = tb.find(NS)
+        assert r.state is TruthState.FOUND and r.sample.height_m == 10.0

@@ -1,9 +1,9 @@
 """Every package of the workspace is a real ROS 2 package: manifest, setup files, resource
-marker, console scripts installed where `ros2 run` looks, and dependencies that match
-what the code imports (so a plain `colcon build` + rosdep on a Jazzy install works)."""
+marker, console scripts installed where `ros2 run` looks. (That the dependencies match what
+the code imports, so a plain `colcon build` + rosdep on a Jazzy install works, is checked
+with the layering in test_architecture.py.)"""
 from __future__ import annotations
 
-import ast
 import pathlib
 import re
 import subprocess
@@ -14,20 +14,18 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
-PYTHON_PACKAGES = ("rins_common", "rins_turntable", "rins_imu_sim", "rins_ins", "rins_tools")
+PYTHON_PACKAGES = ("rins_common", "rins_kinematics", "rins_turntable", "rins_imu_sim", "rins_analytic",
+                   "rins_ins", "rins_tools")
 CONSOLE_SCRIPTS = {
     "rins_common": {},
+    "rins_kinematics": {},
+    "rins_analytic": {},
     "rins_turntable": {"turntable_node": "rins_turntable.node:main"},
     "rins_imu_sim": {"imu_sim_node": "rins_imu_sim.node:main"},
     "rins_ins": {"ins_node": "rins_ins.node:main"},
     "rins_tools": {"recorder": "rins_tools.recorder:main", "player": "rins_tools.player:main",
-                   "rins": "rins_tools.cli:main"},
+                   "rins": "rins_tools.cli:main", "emulated_ins": "rins_tools.emulated_ins:main"},
 }
-# Python modules imported by the code -> rosdep key in package.xml.
-ROSDEP = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
-          "matplotlib": "python3-matplotlib"}
-# Installed from requirements.lock only (no Jazzy rosdep key); optional or tooling.
-PIP_ONLY = {"rosbags", "mcap", "mcap_ros2", "numba", "pytest", "ruamel"}
 EMAIL = re.compile(r"^[A-Za-z0-9._%+-]+@[A-Za-z0-9-]+(\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}$")
 
 
@@ -83,56 +81,19 @@ def test_built_and_indexed(pkg):
         assert (install / pkg / "lib" / pkg / script).is_file(), f"`ros2 run {pkg} {script}`"
 
 
-def _imports(path: pathlib.Path) -> set[str]:
-    """Top-level modules imported by a file, except optional imports guarded by
-    ``try: ... except ImportError``."""
-    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-    optional: set[int] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Try) and any(
-                isinstance(h.type, ast.Name) and h.type.id in ("ImportError", "ModuleNotFoundError")
-                for h in node.handlers):
-            optional.update(id(n) for stmt in node.body for n in ast.walk(stmt))
-    names: set[str] = set()
-    for node in ast.walk(tree):
-        if id(node) in optional:
-            continue
-        if isinstance(node, ast.Import):
-            names.update(a.name.split(".")[0] for a in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module.split(".")[0])
-    return names
-
-
-def _undeclared(pkg: str) -> set[str]:
-    declared = exec_depends(pkg)
-    missing = set()
-    for path in (SRC / pkg / pkg).rglob("*.py"):
-        for name in _imports(path):
-            if name in sys.stdlib_module_names or name == pkg or name in PIP_ONLY:
-                continue
-            key = ROSDEP.get(name, name)
-            if key not in declared:
-                missing.add(f"{path.relative_to(SRC)} imports {name} (needs <exec_depend>{key}</exec_depend>)")
-    return missing
-
-
-@pytest.mark.parametrize("pkg", PYTHON_PACKAGES)
-def test_imports_are_declared(pkg):
-    assert not _undeclared(pkg), "\n".join(sorted(_undeclared(pkg)))
-
-
-def test_rins_common_ros_dependencies_only_for_ros_params():
-    """rins_common's only ROS-aware module is ros_params (the nodes' parameter helper);
-    its manifest declares exactly what that module needs beyond numpy/scipy/yaml."""
+def test_rins_common_ros_dependencies_only_for_its_ros_modules():
+    """rins_common's ROS-aware modules are ros_params (the nodes' parameter helper), ros_tf
+    (the /tf builder) and testing; its manifest declares exactly what they need beyond
+    numpy/scipy/yaml."""
     assert exec_depends("rins_common") == {"python3-numpy", "python3-scipy", "python3-yaml",
-                                           "rclpy", "rcl_interfaces", "rosgraph_msgs"}
+                                           "rclpy", "rcl_interfaces", "rosgraph_msgs",
+                                           "geometry_msgs", "tf2_msgs"}
 
 
 def test_rins_common_core_imports_without_ros():
     """The ROS-free modules of rins_common never pull rclpy in."""
     modules = sorted(p.stem for p in (SRC / "rins_common" / "rins_common").glob("*.py")
-                     if p.stem not in ("__init__", "ros_params"))
+                     if p.stem not in ("__init__", "ros_params", "ros_tf", "testing"))
     code = ("import importlib, sys\n"
             f"for m in {modules!r}: importlib.import_module('rins_common.' + m)\n"
             "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces', 'rosgraph_msgs'))\n"

@@ -3,7 +3,7 @@
 <package format="3">
   <name>rins_imu_sim</name>
   <version>0.1.0</version>
-  <description>IMU emulator of the rotational INS: exact truth increments of the rotating IMU block on the WGS-84 Earth, the gyro/accelerometer error model and noise, and the IMU node.</description>
+  <description>IMU emulator of the rotational INS: the gyro/accelerometer error model and noise applied to the exact truth increments of rins_kinematics, and the IMU node.</description>
   <maintainer email="rins-dev@example.com">rins developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rins_msgs</exec_depend>

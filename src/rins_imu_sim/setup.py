@@ -19,7 +19,7 @@ setup(
     zip_safe=False,
     maintainer='rins developers',
     maintainer_email='rins-dev@example.com',
-    description='IMU emulator of the rotational INS: exact truth increments of the rotating IMU block on the WGS-84 Earth, the gyro/accelerometer error model and noise, and the IMU node.',
+    description='IMU emulator of the rotational INS: the gyro/accelerometer error model and noise applied to the exact truth increments of rins_kinematics, and the IMU node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -3,7 +3,7 @@
 <package format="3">
   <name>rins_ins</name>
   <version>0.1.0</version>
-  <description>Strapdown navigation of the rotational INS: un-rotation by the gimbal angles, WGS-84 strapdown mechanisation, the analytic error model, and the INS node publishing fix, odometry and navigation error.</description>
+  <description>Strapdown navigation of the rotational INS: un-rotation by the gimbal angles, WGS-84 strapdown mechanisation, stream synchronisation, and the INS node publishing fix, odometry and navigation error.</description>
   <maintainer email="rins-dev@example.com">rins developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -16,15 +16,11 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rins_msgs</exec_depend>
   <exec_depend>rins_common</exec_depend>
-  <exec_depend>rins_kinematics</exec_depend>
-  <exec_depend>rins_analytic</exec_depend>
-  <exec_depend>rins_imu_sim</exec_depend>
-  <exec_depend>rins_turntable</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- the tests drive the INS with exact truth increments of a known motion -->
+  <test_depend>rins_kinematics</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

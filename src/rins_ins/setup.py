@@ -19,7 +19,7 @@ setup(
     zip_safe=False,
     maintainer='rins developers',
     maintainer_email='rins-dev@example.com',
-    description='Strapdown navigation of the rotational INS: un-rotation by the gimbal angles, WGS-84 strapdown mechanisation, the analytic error model, and the INS node publishing fix, odometry and navigation error.',
+    description='Strapdown navigation of the rotational INS: un-rotation by the gimbal angles, WGS-84 strapdown mechanisation, stream synchronisation, and the INS node publishing fix, odometry and navigation error.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

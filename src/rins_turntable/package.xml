@@ -3,7 +3,7 @@
 <package format="3">
   <name>rins_turntable</name>
   <version>0.1.0</version>
-  <description>Dual-axis gimbal (turntable) of the rotational INS: rotation sequences (yuan16, none) as a ROS-free schedule and the turntable node publishing the gimbal state and joint states.</description>
+  <description>Dual-axis gimbal (turntable) of the rotational INS: the encoder model, the gimbal URDF and the turntable node publishing the gimbal state, joint states and /tf of a rins_kinematics schedule.</description>
   <maintainer email="rins-dev@example.com">rins developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rins_msgs</exec_depend>
   <exec_depend>rins_common</exec_depend>

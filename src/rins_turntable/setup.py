@@ -20,7 +20,7 @@ setup(
     zip_safe=False,
     maintainer='rins developers',
     maintainer_email='rins-dev@example.com',
-    description='Dual-axis gimbal (turntable) of the rotational INS: rotation sequences (yuan16, none) as a ROS-free schedule and the turntable node publishing the gimbal state and joint states.',
+    description='Dual-axis gimbal (turntable) of the rotational INS: the encoder model, the gimbal URDF and the turntable node publishing the gimbal state, joint states and /tf of a rins_kinematics schedule.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -36,7 +36,7 @@ and the coefficients accumulated over the switching times up to ``t`` (eqs. 29-3
 The body-frame gyro errors covered are those constant within a schedule piece:
 bias, and scale factor and misalignment times the turn rate (``Gsf_ij w_R``,
 Table 2). Earth-rate and g-dependent terms of the error model are outside the
-paper's analysis; the linear model (:mod:`rins_analytic.linear`) has every term.
+paper's analysis; the linear model (:mod:`rins_analytic.dynamics`) has every term.
 """
 from __future__ import annotations
 
@@ -170,6 +170,30 @@ class Piece:
     sin_n: NDArray             # (3,) coefficient of sin(rate (t - t0))
 
 
+def _cycle_pieces(schedule: Schedule, bias_b: NDArray, k_b: NDArray, asym_b: NDArray,
+                  dyn_b: NDArray) -> list[tuple]:
+    """``(t0_s, t1_s, rate, parallel, cos, sin)`` of each piece of one cycle, times from
+    the cycle start (the gyro terms as in :func:`pieces`, SI arrays)."""
+    p = schedule.pieces
+    local = []
+    for i in range(len(p.start_ns)):
+        turn = p.phase[i] == PHASE_TURN
+        if turn and p.accel[i] != 0.0:
+            raise ValueError("the closed form needs constant-rate turns; this schedule has "
+                             "acceleration-limited turns")
+        a = p.axis_v[i]
+        rate = float(p.rate0[i]) if turn else 0.0
+        q0 = quat_mul(quat_from_axis_angle(a, p.theta0[i]), p.q_turn0[i])
+        omega_b = quat_rotate(quat_conj(q0), a) * rate       # turn rate in IMU axes
+        e_b = (bias_b + k_b @ omega_b + 0.5 * asym_b * np.abs(omega_b)
+               + dyn_b @ (np.abs(omega_b) * omega_b))
+        v0 = quat_rotate(q0, e_b)
+        par = a * float(a @ v0)
+        local.append((p.start_ns[i] / NS, p.end_ns[i] / NS, rate, par, v0 - par,
+                      np.cross(a, v0)))
+    return local
+
+
 def pieces(schedule: Schedule, duration_s: float, bias_b: ArrayLike,
            k_b: ArrayLike | None = None, asym_b: ArrayLike | None = None,
            dyn_b: ArrayLike | None = None) -> list[Piece]:
@@ -210,22 +234,7 @@ def pieces(schedule: Schedule, duration_s: float, bias_b: ArrayLike,
         return [Piece(0.0, float(duration_s), 0.0, v, np.zeros(3), np.zeros(3))]
     cycle_s = schedule.cycle_ns / NS
     n_cycles = int(math.ceil(duration_s / cycle_s))
-    local = []
-    for i in range(len(p.start_ns)):
-        turn = p.phase[i] == PHASE_TURN
-        if turn and p.accel[i] != 0.0:
-            raise ValueError("the closed form needs constant-rate turns; this schedule has "
-                             "acceleration-limited turns")
-        a = p.axis_v[i]
-        rate = float(p.rate0[i]) if turn else 0.0
-        q0 = quat_mul(quat_from_axis_angle(a, p.theta0[i]), p.q_turn0[i])
-        omega_b = quat_rotate(quat_conj(q0), a) * rate       # turn rate in IMU axes
-        e_b = (bias_b + k_b @ omega_b + 0.5 * asym_b * np.abs(omega_b)
-               + dyn_b @ (np.abs(omega_b) * omega_b))
-        v0 = quat_rotate(q0, e_b)
-        par = a * float(a @ v0)
-        local.append((p.start_ns[i] / NS, p.end_ns[i] / NS, rate, par, v0 - par,
-                      np.cross(a, v0)))
+    local = _cycle_pieces(schedule, bias_b, k_b, asym_b, dyn_b)
     for c in range(n_cycles):
         base = c * cycle_s
         for t0, t1, rate, par, cc, ss in local:
@@ -354,7 +363,7 @@ class GyroTerms:
     @classmethod
     def from_imu(cls, imu) -> GyroTerms:
         """From a resolved :class:`rins_imu_sim.config.ImuConfig` (random constants drawn,
-        e.g. :func:`rins_analytic.linear.deterministic_config`)."""
+        e.g. :func:`rins_analytic.inputs.deterministic_config`)."""
         from rins_common.config import misalignment_matrix
         from rins_common.units import ARCSEC, DEG_H, DEG_S, PPM
 

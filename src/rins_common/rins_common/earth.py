@@ -117,6 +117,54 @@ def position_error_m(lat_rad: ArrayLike, lon_rad: ArrayLike, height_m: ArrayLike
     return north, east, up
 
 
+def position_ecef(lat_rad: ArrayLike, lon_rad: ArrayLike, height_m: ArrayLike = 0.0) -> NDArray:
+    """Earth-centred Earth-fixed position of a geodetic point on WGS-84 (N, 3) [m].
+
+    ``x = (N + h) cos(lat) cos(lon)``, ``y = (N + h) cos(lat) sin(lon)``,
+    ``z = (N (1 - e^2) + h) sin(lat)`` with N the transverse radius.
+    """
+    lat, lon, h = np.broadcast_arrays(np.asarray(lat_rad, float), np.asarray(lon_rad, float),
+                                      np.asarray(height_m, float))
+    _, rn_h = principal_radii(lat, 0.0)
+    c = (rn_h + h) * np.cos(lat)
+    return np.stack([c * np.cos(lon), c * np.sin(lon),
+                     (rn_h * (1.0 - E2) + h) * np.sin(lat)], axis=-1)
+
+
+def dcm_earth_n(lat_rad: ArrayLike, lon_rad: ArrayLike) -> NDArray:
+    """Rotation matrices ENU -> ECEF (..., 3, 3): the columns are the E, N, U unit vectors
+    in ECEF axes at the point."""
+    lat, lon = np.broadcast_arrays(np.asarray(lat_rad, float), np.asarray(lon_rad, float))
+    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    z = np.zeros_like(lat)
+    east = np.stack([-so, co, z], axis=-1)
+    north = np.stack([-sl * co, -sl * so, cl], axis=-1)
+    up = np.stack([cl * co, cl * so, sl], axis=-1)
+    return np.stack([east, north, up], axis=-1)
+
+
+def map_pose(lat0_rad: float, lon0_rad: float, h0_m: float, lat_rad: ArrayLike,
+             lon_rad: ArrayLike, height_m: ArrayLike) -> tuple[NDArray, NDArray]:
+    """Position and frame rotation of points in the ``map`` frame: local-level ENU fixed at
+    the start point ``(lat0, lon0, h0)`` (REP-105), exact on the ellipsoid at any distance.
+
+    Returns
+    -------
+    pos_map : (N, 3)
+        ``C_n0^e' (r^e - r0^e)``: the point's ECEF offset in the start point's ENU axes [m].
+    dcm_map_n : (N, 3, 3)
+        Rotation from the local ENU frame at each point into ``map``; a body's attitude in
+        ``map`` is ``dcm_map_n @ dcm_n_body`` (it differs from the ENU attitude by the
+        meridian convergence of a distant point).
+    """
+    c0 = dcm_earth_n(lat0_rad, lon0_rad)
+    r0 = position_ecef(lat0_rad, lon0_rad, h0_m)
+    r = position_ecef(lat_rad, lon_rad, height_m).reshape(-1, 3)
+    pos = (r - r0) @ c0
+    dcm = np.swapaxes(c0, -1, -2) @ dcm_earth_n(np.ravel(lat_rad), np.ravel(lon_rad))
+    return pos, dcm
+
+
 def schuler_period_s(lat_rad: float = 0.0, height_m: float = 0.0) -> float:
     """Schuler period ``2 pi sqrt(R / g)`` with ``R = sqrt(M N)`` [s] (about 84.4 min)."""
     rm_h, rn_h = principal_radii(lat_rad, height_m)

@@ -19,6 +19,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from . import topics
 from .config import MISALIGNMENT_KEYS, Key, Section, iter_keys
+from .options import RuntimeOptions
 
 # QoS of the rins graph, chosen once (see rins_common.topics for the protocol):
 #: sample and output topics: reliable, deeper than the flow window, volatile
@@ -32,6 +33,13 @@ CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPo
                        depth=topics.CLOCK_QUEUE_DEPTH)
 ACK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                      depth=topics.ACK_QUEUE_DEPTH)
+#: /tf: tf2's dynamic-broadcaster QoS (reliable, volatile), as deep as the sample topics
+#: so the recorder loses no transform when the clock releases a whole flow window at once
+#: (depth is not part of QoS matching: RViz's and Foxglove's subscriptions match it)
+TF_QOS = SAMPLE_QOS
+#: /tf_static and /robot_description: tf2's static broadcaster and robot_state_publisher
+#: (reliable, transient local, depth 1), so a viewer started later still gets them
+TF_STATIC_QOS = LATCHED_QOS
 
 _TYPES = {"float": ParameterType.PARAMETER_DOUBLE, "int": ParameterType.PARAMETER_INTEGER,
           "str": ParameterType.PARAMETER_STRING, "choice": ParameterType.PARAMETER_STRING,
@@ -183,53 +191,67 @@ def freeze_heap() -> None:
     gc.freeze()
 
 
-def spin(node) -> None:
-    """Spin ``node`` until its context shuts down (SIGINT/SIGTERM), on rclpy's
-    EventsExecutor: about 14-35 us per received message here against 110-145 us for the
-    SingleThreadedExecutor of ``rclpy.spin``, which is what lets the graph run at 20x and
-    more (measured by bench/bench_graph.py). A ``spin_once`` loop, because
-    ``EventsExecutor.spin()`` of this Jazzy wheel busy-loops without running timers.
-    ``RINS_EXECUTOR=single`` falls back to ``rclpy.spin``.
+def make_executor(context: Any, executor: str = "events") -> Any:
+    """The executor of every rins process (nodes, recorder, orchestrator) on ``context``.
+
+    ``executor`` is :attr:`rins_common.options.RuntimeOptions.executor` (``RINS_EXECUTOR``):
+    ``events``, rclpy's EventsExecutor, about 14-35 us per received message here against
+    110-145 us for the SingleThreadedExecutor of ``rclpy.spin``, which is what lets the
+    graph run at 20x and more (measured by bench/bench_graph.py); ``single``, the classic
+    SingleThreadedExecutor. Spin either with ``spin_once`` in a loop: ``EventsExecutor.spin()``
+    of this Jazzy wheel busy-loops without running timers.
     """
-    import os
-
-    import rclpy
-
-    if os.environ.get("RINS_EXECUTOR", "events") == "single":
-        rclpy.spin(node)
-        return
+    if executor == "single":
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=context)
     from rclpy.experimental import EventsExecutor
+    return EventsExecutor(context=context)
 
-    executor = EventsExecutor(context=node.context)
-    executor.add_node(node)
+
+def spin(node, executor: str = "events") -> None:
+    """Spin ``node`` until its context shuts down (SIGINT/SIGTERM) on the executor of
+    :func:`make_executor`, in a ``spin_once`` loop."""
+    ex = make_executor(node.context, executor)
+    ex.add_node(node)
     try:
         while node.context.ok():
-            executor.spin_once(timeout_sec=0.1)
+            ex.spin_once(timeout_sec=0.1)
     finally:
-        executor.shutdown(timeout_sec=1.0)
+        ex.shutdown(timeout_sec=1.0)
 
 
-def run_node(make_node, name: str, schema: Section, args: list[str] | None = None) -> int:
+def run_node(make_node, name: str, schema: Section, args: list[str] | None = None,
+             options: RuntimeOptions | None = None) -> int:
     """The Jazzy main loop of a rins node: 0 after a clean shutdown, 2 on a bad parameter.
 
     ``make_node()`` builds the node (after ``rclpy.init``); a :class:`UserError` or an
     rclpy ``ParameterException`` while building it is logged as ONE line (no traceback)
     and the process exits 2, so a node started by hand with a bad value refuses to start.
+    ``options``: the process's settings; None reads them here, once
+    (:func:`rins_common.options.from_environ`: a bad value is the same one-line exit 2).
     """
+    import os
+
     import rclpy
     from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
     from rclpy.logging import get_logger
 
     from .errors import UserError
+    from .options import from_environ
 
+    try:
+        opts = from_environ(os.environ) if options is None else options
+    except UserError as exc:
+        get_logger(name).error(str(exc))
+        return 2
     rclpy.init(args=args)
     status = 0
     node = None
     try:
         node = make_node()
         freeze_heap()
-        spin(node)
+        spin(node, opts.executor)
     except UserError as exc:
         get_logger(name).error(str(exc))
         status = 2

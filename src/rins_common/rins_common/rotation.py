@@ -74,6 +74,29 @@ def quat_to_rotvec(q: ArrayLike) -> NDArray:
     return q[..., :3] / k[..., None]
 
 
+def slerp(q_a: ArrayLike, q_b: ArrayLike, frac: ArrayLike) -> NDArray:
+    """Spherical linear interpolation between unit quaternions.
+
+    Parameters
+    ----------
+    q_a, q_b : (..., 4) array_like
+        Unit quaternions at ``frac = 0`` and ``frac = 1``.
+    frac : (...) array_like
+        Fraction of the way from ``q_a`` to ``q_b`` (any real: outside [0, 1] it
+        extrapolates along the same rotation).
+
+    Returns
+    -------
+    (..., 4) ndarray
+        ``q_a exp(frac rotvec(q_a^-1 q_b))``: the rotation a constant-rate turn about a
+        fixed axis has reached at ``frac`` (the shorter way: the relative rotation's
+        angle is in [0, pi], whatever the sign of ``q_b``).
+    """
+    qa = np.asarray(q_a, dtype=float)
+    r = quat_to_rotvec(quat_mul(quat_conj(qa), q_b))
+    return quat_mul(qa, quat_from_rotvec(np.asarray(frac, dtype=float)[..., None] * r))
+
+
 def quat_from_axis_angle(axis: ArrayLike, angle_rad: ArrayLike) -> NDArray:
     """Quaternion of a rotation by ``angle_rad`` about unit vector ``axis``, shape (..., 4)."""
     axis = np.asarray(axis, dtype=float)

@@ -6,9 +6,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
+from . import earth
 from .config import Key, Section, parse
+from .rotation import dcm_to_quat, quat_to_dcm
 from .units import DEG
 
 SECTION = Section("site", (
@@ -44,6 +46,37 @@ class Site:
     def rot_n_vehicle(self) -> NDArray:
         """Quaternion vehicle -> ENU (identity: level, heading east)."""
         return np.array([0.0, 0.0, 0.0, 1.0])
+
+    def pose_in_map(self, lat_rad: ArrayLike, lon_rad: ArrayLike, height_m: ArrayLike,
+                    rot_n_body: ArrayLike) -> tuple[NDArray, NDArray]:
+        """A body's pose in ``map``, the ENU frame fixed at this site (REP-105).
+
+        Parameters
+        ----------
+        lat_rad, lon_rad, height_m : (N,)
+            The body's geodetic position.
+        rot_n_body : (N, 4)
+            Its attitude, body -> local ENU at its position.
+
+        Returns
+        -------
+        pos_map : (N, 3)
+            Position in ``map`` [m] (:func:`rins_common.earth.map_pose`).
+        rot_map_body : (N, 4)
+            Attitude body -> ``map`` (the local ENU attitude turned by the meridian
+            convergence between the site and the body).
+        """
+        rot_n_body = np.reshape(rot_n_body, (-1, 4))
+        lat, lon, h = (np.broadcast_to(np.asarray(v, float), rot_n_body.shape[:1])
+                       for v in (lat_rad, lon_rad, height_m))
+        pos, dcm_map_n = earth.map_pose(self.lat_rad, self.lon_rad, self.height_m, lat, lon, h)
+        return pos, dcm_to_quat(dcm_map_n @ quat_to_dcm(rot_n_body))
+
+    def earth_to_map(self) -> tuple[NDArray, NDArray]:
+        """``(pos_earth (3,), rot_earth_map (4,))``: the ``map`` origin in ECEF [m] and the
+        rotation of ``map`` (ENU at the site) axes into ECEF, the static ``earth -> map``."""
+        return (earth.position_ecef(self.lat_rad, self.lon_rad, self.height_m),
+                dcm_to_quat(earth.dcm_earth_n(self.lat_rad, self.lon_rad)))
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "site") -> Site:

@@ -34,11 +34,20 @@ INS_ERROR = "/rins/ins/error"
 SCENARIO = "/rins/scenario"
 FLOW_ACK = "/rins/flow/ack"
 DIAGNOSTICS = "/diagnostics"
+TF = "/tf"
+TF_STATIC = "/tf_static"
+ROBOT_DESCRIPTION = "/robot_description"
 
 #: Frames.
 FRAME_VEHICLE = "base_link"
 FRAME_IMU = "rins_imu"
 FRAME_NAV = "enu"
+#: /tf frames: the local-level ENU frame at the start point (REP-105 ``map``), the ECEF
+#: ``earth`` above it, the gimbal's outer ring, and the INS's own estimate of base_link.
+FRAME_MAP = "map"
+FRAME_EARTH = "earth"
+FRAME_OUTER = "rins_outer"
+FRAME_INS_VEHICLE = "rins_ins/base_link"
 JOINT_OUTER = "rins_outer"
 JOINT_INNER = "rins_inner"
 

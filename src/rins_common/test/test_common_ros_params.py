@@ -11,8 +11,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from rins_common import topics
 from rins_common.ros_params import CLOCK_QOS, use_sim_clock
+from rins_common.testing import spin_until
 from rins_common.units import NS
-from rins_tools.testing import ros_context, ros_domain, spin_until  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 

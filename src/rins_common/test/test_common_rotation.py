@@ -14,6 +14,7 @@ from rins_common.rotation import (
     quat_rotate,
     quat_to_dcm,
     quat_to_rotvec,
+    slerp,
 )
 
 RNG = np.random.default_rng(11)
@@ -63,3 +64,27 @@ def test_scalar_rotation_vector_equals_the_array_form():
     for q, want in zip(qs, quat_to_rotvec(qs)):
         qtorotvec_s(q, out)
         assert_allclose(out, want, rtol=0, atol=1e-15)
+
+
+def test_slerp_is_shoemakes_formula_and_a_constant_rate_turn():
+    # Shoemake (1985): (sin((1 - f) W) q_a + sin(f W) q_b) / sin W, W = acos(q_a . q_b),
+    # with q_b's sign taken so that the path is the shorter one
+    qa, qb = Q[:100], Q[100:]
+    frac = RNG.uniform(0.0, 1.0, size=100)
+    sign = np.where(np.sum(qa * qb, axis=1) < 0, -1.0, 1.0)[:, None]
+    w = np.arccos(np.clip(np.sum(qa * qb * sign, axis=1), -1.0, 1.0))[:, None]
+    f = frac[:, None]
+    want = (np.sin((1 - f) * w) * qa + np.sin(f * w) * qb * sign) / np.sin(w)
+    got = slerp(qa, qb, frac)
+    assert_allclose(got * np.where(np.sum(got * want, axis=1) < 0, -1.0, 1.0)[:, None], want,
+                    rtol=0, atol=1e-13)
+    # a turn at constant rate about a fixed axis: the attitude at fraction f of it
+    axis = V[:100] / np.linalg.norm(V[:100], axis=1, keepdims=True)
+    angle = RNG.uniform(0.0, 3.0, size=100)
+    q_end = quat_mul(qa, quat_from_rotvec(axis * angle[:, None]))
+    assert_allclose(slerp(qa, q_end, frac), quat_mul(qa, quat_from_rotvec(
+        axis * (frac * angle)[:, None])), rtol=0, atol=1e-14)
+    # the ends, and one quaternion broadcast against many fractions
+    assert_allclose(slerp(qa, qb, np.zeros(100)), qa, rtol=0, atol=1e-15)
+    assert_allclose(np.abs(np.sum(slerp(qa, qb, np.ones(100)) * qb, axis=1)), 1.0, atol=1e-14)
+    assert slerp(qa[0], qb[0], np.array([0.25, 0.5, 0.75])).shape == (3, 4)

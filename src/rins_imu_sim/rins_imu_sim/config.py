@@ -15,10 +15,11 @@ effect are published once, latched, on ``/rins/imu/error_model``.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from rins_common.config import MISALIGNMENT_KEYS, Key, Section, parse
+from rins_common.units import ARCSEC, DEG_H, DEG_H_RTH, DEG_RTH, MM_S, UG, UG_RTHZ
 
 _ZERO3 = (0.0, 0.0, 0.0)
 
@@ -213,6 +214,100 @@ class ImuConfig:
         return _plain(asdict(self))
 
 
+# --------------------------------------------------------------------------- noise terms
+#: :attr:`NoiseTerm.process`: white noise on the rate / specific force (ARW, VRW).
+WHITE = "white"
+#: First-order Gauss-Markov bias (bias instability).
+GAUSS_MARKOV = "gauss_markov"
+#: Random walk of the bias (rate random walk).
+RANDOM_WALK = "random_walk"
+#: Output quantization (pulse weight, remainder carried).
+QUANTIZATION = "quantization"
+
+
+@dataclass(frozen=True)
+class NoiseTerm:
+    """One time-varying stochastic error of a sensor, as the sensor specification states it.
+
+    The one list of these, :data:`NOISE_TERMS`, is what the simulator draws its noise
+    streams for (``rins_imu_sim.model.STREAMS``), what :func:`without_noise` switches off
+    for the deterministic part of the errors, and what the analytic model's covariance
+    tracker propagates.
+
+    Attributes
+    ----------
+    name : str
+        Name of the term and of its random generator.
+    sensor : {"gyro", "accel"}
+        Section of ``imu`` that holds its keys.
+    key : str
+        Key of its size (0: the term is off), in its own unit.
+    unit : float
+        SI value of one unit of ``key`` (:mod:`rins_common.units`).
+    process : str
+        :data:`WHITE`, :data:`GAUSS_MARKOV`, :data:`RANDOM_WALK` or :data:`QUANTIZATION`.
+    label : str
+        The term in words (messages).
+    stream : int or None
+        Child index of its generator under ``SeedSequence(imu.seed)``; never renumber
+        (the same seed must keep giving the same run). None: it draws nothing.
+    tau_key : str or None
+        Key of the correlation time [s] of a Gauss-Markov term.
+    """
+
+    name: str
+    sensor: str
+    key: str
+    unit: float
+    process: str
+    label: str
+    stream: int | None
+    tau_key: str | None = None
+
+    def value(self, imu: ImuConfig) -> float:
+        """Its size in ``imu``, in the key's unit."""
+        return float(getattr(getattr(imu, self.sensor), self.key))
+
+    def si(self, imu: ImuConfig) -> float:
+        """Its size in ``imu``, SI (rad/sqrt(s), rad/s, rad/s/sqrt(s), rad; m/s/sqrt(s),
+        m/s^2, m/s)."""
+        return self.value(imu) * self.unit
+
+    def tau_s(self, imu: ImuConfig) -> float:
+        """Correlation time [s] of a Gauss-Markov term."""
+        if self.tau_key is None:
+            raise ValueError(f"{self.name} has no correlation time")
+        return float(getattr(getattr(imu, self.sensor), self.tau_key))
+
+
+#: Every time-varying stochastic error term of the IMU (the random constants, drawn once,
+#: are ``rins_imu_sim.model.CONSTANT_TERMS``).
+NOISE_TERMS: tuple[NoiseTerm, ...] = (
+    NoiseTerm("gyro_arw", "gyro", "arw_deg_rth", DEG_RTH, WHITE, "gyro angle random walk", 1),
+    NoiseTerm("gyro_bias_instability", "gyro", "bias_instability_deg_h", DEG_H, GAUSS_MARKOV,
+              "gyro bias instability", 2, "bias_instability_tau_s"),
+    NoiseTerm("gyro_rrw", "gyro", "rrw_deg_h_rth", DEG_H_RTH, RANDOM_WALK,
+              "gyro rate random walk", 3),
+    NoiseTerm("gyro_quantization", "gyro", "pulse_weight_arcsec", ARCSEC, QUANTIZATION,
+              "gyro output quantization", None),
+    NoiseTerm("accel_vrw", "accel", "vrw_ug_rthz", UG_RTHZ, WHITE,
+              "accelerometer velocity random walk", 4),
+    NoiseTerm("accel_bias_instability", "accel", "bias_instability_ug", UG, GAUSS_MARKOV,
+              "accelerometer bias instability", 5, "bias_instability_tau_s"),
+    NoiseTerm("accel_quantization", "accel", "pulse_weight_mm_s", MM_S, QUANTIZATION,
+              "accelerometer output quantization", None),
+)
+
+
+def without_noise(imu: ImuConfig) -> ImuConfig:
+    """``imu`` with every :data:`NOISE_TERMS` term off (its size 0), all else unchanged."""
+    parts = {"gyro": {}, "accel": {}}
+    for term in NOISE_TERMS:
+        parts[term.sensor][term.key] = 0.0
+    return replace(imu, gyro=replace(imu.gyro, **parts["gyro"]),
+                   accel=replace(imu.accel, **parts["accel"]))
+
+
 def _plain(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return {str(k): _plain(v) for k, v in obj.items()}
@@ -222,4 +317,5 @@ def _plain(obj: Any) -> Any:
 
 
 __all__ = ["SECTION", "GYRO", "ACCEL", "TEMPERATURE", "ImuConfig", "GyroConfig", "AccelConfig",
-           "TemperatureConfig"]
+           "TemperatureConfig", "NoiseTerm", "NOISE_TERMS", "without_noise", "WHITE",
+           "GAUSS_MARKOV", "RANDOM_WALK", "QUANTIZATION"]

@@ -62,7 +62,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import yaml
@@ -70,28 +70,16 @@ from numpy.typing import ArrayLike, NDArray
 
 from rins_common.config import MISALIGNMENT_KEYS, misalignment_matrix
 from rins_common.jit import njit
-from rins_common.units import (
-    ARCSEC,
-    DEG_H,
-    DEG_H_RTH,
-    DEG_RTH,
-    DEG_S,
-    G0,
-    MM_S,
-    NS,
-    PPM,
-    UG,
-    UG_RTHZ,
-)
+from rins_common.units import ARCSEC, DEG_H, DEG_S, G0, NS, PPM, UG
 
-from .config import AccelConfig, GyroConfig, ImuConfig, TemperatureConfig
+from .config import NOISE_TERMS, AccelConfig, GyroConfig, ImuConfig, TemperatureConfig
 
-#: Child index of each generator under ``SeedSequence(imu.seed)`` (never renumber:
-#: the same seed must keep giving the same run).
-STREAMS: dict[str, int] = {
-    "constants": 0, "gyro_arw": 1, "gyro_bias_instability": 2, "gyro_rrw": 3,
-    "accel_vrw": 4, "accel_bias_instability": 5,
-}
+#: Child index of each generator under ``SeedSequence(imu.seed)``: the random constants'
+#: and one per noise term that draws (``NoiseTerm.stream`` of
+#: :data:`rins_imu_sim.config.NOISE_TERMS`; never renumber: the same seed must keep
+#: giving the same run).
+STREAMS: dict[str, int] = {"constants": 0, **{t.name: t.stream for t in NOISE_TERMS
+                                              if t.stream is not None}}
 
 #: The random constants, in draw order; each has its own generator spawned from the
 #: ``constants`` stream (so switching one on never changes another's draw).
@@ -161,17 +149,18 @@ class ImuModel:
         self._rng = {name: np.random.Generator(np.random.PCG64(streams[i]))
                      for name, i in STREAMS.items() if name != "constants"}
         self._p = _parameters(self.effective)
+        # the noise streams drawn from: those of the terms switched on
+        self._draws = frozenset(t.name for t in NOISE_TERMS
+                                if t.name in self._rng and t.si(self.effective) > 0)
         g, a = self.effective.gyro, self.effective.accel
-        # sequential state: [gyro GM (3), gyro RRW (3), accel GM (3)], remainders, last t
-        self._gm_g = np.zeros(3)
-        self._gm_a = np.zeros(3)
+        # the sequential state the kernel carries (the last stamp is checked here)
+        self._state = np.zeros(1, dtype=STATE)
         if g.bias_instability_deg_h > 0:   # stationary start
-            self._gm_g = self._rng["gyro_bias_instability"].standard_normal(3) * self._p["gm_sigma_g"]
+            self._state["gyro_gm"] = (self._rng["gyro_bias_instability"].standard_normal(3)
+                                      * self._p[0]["gyro"]["gm_sigma"])
         if a.bias_instability_ug > 0:
-            self._gm_a = self._rng["accel_bias_instability"].standard_normal(3) * self._p["gm_sigma_a"]
-        self._rrw_g = np.zeros(3)
-        self._rem_g = np.zeros(3)
-        self._rem_a = np.zeros(3)
+            self._state["accel_gm"] = (self._rng["accel_bias_instability"].standard_normal(3)
+                                       * self._p[0]["accel"]["gm_sigma"])
         self._t_last: int | None = None
 
     # -- the values in effect ---------------------------------------------------------
@@ -199,7 +188,7 @@ class ImuModel:
     def white_noise_psd(self) -> tuple[float, float]:
         """``(ARW^2 [rad^2/s], VRW^2 [(m/s)^2/s])``: divide by dt for the rate and
         acceleration variance of one sample (the ``sensor_msgs/Imu`` covariances)."""
-        return self._p["arw"] ** 2, self._p["vrw"] ** 2
+        return self._p[0]["gyro"]["arw"] ** 2, self._p[0]["accel"]["vrw"] ** 2
 
     # -- the measurement ----------------------------------------------------------------
     def measure(self, t_ns: ArrayLike, dtheta_true: ArrayLike, dv_true: ArrayLike,
@@ -238,96 +227,171 @@ class ImuModel:
                              f"the previous one ended at {self._t_last} ns")
         if n == 0:
             return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
-        p = self._p
-        noise = {name: (rng.standard_normal((n, 3)) if p["on_" + name] else _EMPTY)
-                 for name, rng in self._rng.items()}
-        out_g = np.empty((n, 3))
-        out_a = np.empty((n, 3))
-        temp = np.empty(n)
-        _kernel(t, dth, dv, p["vec"], p["mat"], p["temp"], p["scalars"],
-                noise["gyro_arw"], noise["gyro_bias_instability"], noise["gyro_rrw"],
-                noise["accel_vrw"], noise["accel_bias_instability"],
-                self._gm_g, self._rrw_g, self._gm_a, self._rem_g, self._rem_a,
-                out_g, out_a, temp, errors_only)
+        noise = _NO_NOISE if not self._draws else _Noise._make(
+            self._rng[name].standard_normal((n, 3)) if name in self._draws else _EMPTY
+            for name in _Noise._fields)
+        out = _Out(dtheta=np.empty((n, 3)), dv=np.empty((n, 3)), temperature_degc=np.empty(n))
+        _kernel(t, dth, dv, self._p, noise, self._state, out, errors_only)
         self._t_last = int(t[-1])
-        return out_g, out_a, temp
+        return out.dtheta, out.dv, out.temperature_degc
 
 
 _EMPTY = np.zeros((0, 3))
+#: The noise terms by name (their keys, SI units and correlation times).
+_TERM = {t.name: t for t in NOISE_TERMS}
 
-# rows of the (R, 3) parameter vector block
-_V = {name: i for i, name in enumerate((
-    "b_g", "s_g", "asym_g", "tcb_g", "tcs_g",
-    "b_a", "s_a", "asym_a", "k2_a", "tcb_a", "tcs_a"))}
-# (M, 3, 3) parameter matrices
-_M = {name: i for i, name in enumerate(("mis_g", "dyn_g", "gsens_g", "mis_a"))}
-# scalars
-_S = {name: i for i, name in enumerate((
-    "arw", "gm_sigma_g", "gm_tau_g", "rrw", "pulse_g",
-    "vrw", "gm_sigma_a", "gm_tau_a", "pulse_a"))}
+# -- the records crossing the kernel boundary ----------------------------------------------
+# Constants and state are numpy structured arrays of length 1, noise and outputs named
+# tuples of arrays: the kernel reads every value by its name (numba compiles a field
+# access to a fixed offset), never by a position.
+
+_F8 = np.float64
+
+#: SI gyro parameters (module doc: the gyro equation).
+GYRO = np.dtype([
+    ("bias", _F8, (3,)),                 # b [rad/s]
+    ("scale_factor", _F8, (3,)),         # s [-]
+    ("asymmetry", _F8, (3,)),            # a [-]
+    ("bias_tc", _F8, (3,)),              # c_b [rad/s/degC]
+    ("scale_factor_tc", _F8, (3,)),      # c_s [1/degC]
+    ("misalignment", _F8, (3, 3)),       # Gsf [-]
+    ("dynamic_misalignment", _F8, (3, 3)),  # D [rad per rad/s]
+    ("g_sensitivity", _F8, (3, 3)),      # G [rad/s per m/s^2]
+    ("arw", _F8),                        # [rad/sqrt(s)]
+    ("gm_sigma", _F8),                   # bias instability [rad/s]
+    ("gm_tau", _F8),                     # its correlation time [s]
+    ("rrw", _F8),                        # [rad/s/sqrt(s)]
+    ("pulse", _F8),                      # pulse weight [rad] (0: not quantized)
+], align=True)
+
+#: SI accelerometer parameters (module doc: the accelerometer equation).
+ACCEL = np.dtype([
+    ("bias", _F8, (3,)),                 # b [m/s^2]
+    ("scale_factor", _F8, (3,)),         # s [-]
+    ("asymmetry", _F8, (3,)),            # a [-]
+    ("quadratic", _F8, (3,)),            # K2 [1/(m/s^2)]
+    ("bias_tc", _F8, (3,)),              # c_b [m/s^2/degC]
+    ("scale_factor_tc", _F8, (3,)),      # c_s [1/degC]
+    ("misalignment", _F8, (3, 3)),       # Asf [-]
+    ("vrw", _F8),                        # [m/s/sqrt(s)]
+    ("gm_sigma", _F8),                   # bias instability [m/s^2]
+    ("gm_tau", _F8),                     # its correlation time [s]
+    ("pulse", _F8),                      # pulse weight [m/s] (0: not quantized)
+], align=True)
+
+#: The temperature model: the fields of :class:`TemperatureConfig`, by name.
+TEMPERATURE = np.dtype([(name, _F8) for name in (
+    "ambient_degc", "warmup_rise_degc", "warmup_tau_s", "daily_amplitude_degc",
+    "daily_period_s", "reference_degc")], align=True)
+
+#: Everything constant over a run that the kernel needs.
+PARAMETERS = np.dtype([("gyro", GYRO), ("accel", ACCEL), ("temperature", TEMPERATURE)],
+                      align=True)
+
+#: The sequential state carried between calls (updated in place by the kernel).
+STATE = np.dtype([
+    ("gyro_gm", _F8, (3,)),              # Gauss-Markov bias [rad/s]
+    ("gyro_rrw", _F8, (3,)),             # rate random walk bias [rad/s]
+    ("accel_gm", _F8, (3,)),             # Gauss-Markov bias [m/s^2]
+    ("gyro_remainder", _F8, (3,)),       # quantization remainder [rad]
+    ("accel_remainder", _F8, (3,)),      # quantization remainder [m/s]
+], align=True)
 
 
-def _parameters(cfg: ImuConfig) -> dict[str, Any]:
-    """SI parameter arrays for the kernel, from the resolved config."""
+class _Noise(NamedTuple):
+    """Standard normal draws (N, 3) of each noise stream (:data:`STREAMS`), or (0, 3)
+    when its term is off; built by stream name, so a renamed stream fails loudly."""
+
+    gyro_arw: NDArray
+    gyro_bias_instability: NDArray
+    gyro_rrw: NDArray
+    accel_vrw: NDArray
+    accel_bias_instability: NDArray
+
+
+if set(_Noise._fields) != set(STREAMS) - {"constants"}:
+    raise ImportError(f"rins_imu_sim.model: the kernel's noise record {_Noise._fields} does not "
+                      f"match the noise streams {tuple(STREAMS)}")
+#: The draws of an IMU without noise.
+_NO_NOISE = _Noise._make(_EMPTY for _ in _Noise._fields)
+
+
+class _Out(NamedTuple):
+    """What the kernel writes: one row per sample (the arrays :meth:`ImuModel.measure`
+    returns)."""
+
+    dtheta: NDArray               # (N, 3) [rad]
+    dv: NDArray                   # (N, 3) [m/s]
+    temperature_degc: NDArray     # (N,) at the stamps
+
+
+def _parameters(cfg: ImuConfig) -> NDArray:
+    """The :data:`PARAMETERS` record (length 1) for the kernel, from the resolved config."""
     g: GyroConfig = cfg.gyro
     a: AccelConfig = cfg.accel
-    tc = cfg.temperature
-    vec = np.zeros((len(_V), 3))
-    vec[_V["b_g"]] = np.asarray(g.bias_deg_h) * DEG_H
-    vec[_V["s_g"]] = np.asarray(g.scale_factor_ppm) * PPM
-    vec[_V["asym_g"]] = np.asarray(g.scale_factor_asymmetry_ppm) * PPM
-    vec[_V["tcb_g"]] = np.asarray(g.bias_tc_deg_h_per_degc) * DEG_H
-    vec[_V["tcs_g"]] = np.asarray(g.scale_factor_tc_ppm_per_degc) * PPM
-    vec[_V["b_a"]] = np.asarray(a.bias_ug) * UG
-    vec[_V["s_a"]] = np.asarray(a.scale_factor_ppm) * PPM
-    vec[_V["asym_a"]] = np.asarray(a.scale_factor_asymmetry_ppm) * PPM
-    vec[_V["k2_a"]] = np.asarray(a.quadratic_ug_per_g2) * (UG / (G0 * G0))
-    vec[_V["tcb_a"]] = np.asarray(a.bias_tc_ug_per_degc) * UG
-    vec[_V["tcs_a"]] = np.asarray(a.scale_factor_tc_ppm_per_degc) * PPM
-    mat = np.zeros((len(_M), 3, 3))
-    mat[_M["mis_g"]] = misalignment_matrix(g.misalignment_arcsec, ARCSEC)
-    mat[_M["dyn_g"]] = misalignment_matrix(g.dynamic_misalignment_arcsec_per_deg_s,
-                                           ARCSEC / DEG_S)
+    tc: TemperatureConfig = cfg.temperature
+    rec = np.zeros(1, dtype=PARAMETERS)
+    pg, pa, pt = rec[0]["gyro"], rec[0]["accel"], rec[0]["temperature"]
+    for name in TEMPERATURE.names:
+        pt[name] = getattr(tc, name)
+    pg["bias"] = np.asarray(g.bias_deg_h) * DEG_H
+    pg["scale_factor"] = np.asarray(g.scale_factor_ppm) * PPM
+    pg["asymmetry"] = np.asarray(g.scale_factor_asymmetry_ppm) * PPM
+    pg["bias_tc"] = np.asarray(g.bias_tc_deg_h_per_degc) * DEG_H
+    pg["scale_factor_tc"] = np.asarray(g.scale_factor_tc_ppm_per_degc) * PPM
+    pg["misalignment"] = misalignment_matrix(g.misalignment_arcsec, ARCSEC)
+    pg["dynamic_misalignment"] = misalignment_matrix(g.dynamic_misalignment_arcsec_per_deg_s,
+                                                     ARCSEC / DEG_S)
     gs = misalignment_matrix(g.g_sensitivity_cross_deg_h_per_g, DEG_H / G0)
     gs[np.diag_indices(3)] = np.asarray(g.g_sensitivity_deg_h_per_g) * (DEG_H / G0)
-    mat[_M["gsens_g"]] = gs
-    mat[_M["mis_a"]] = misalignment_matrix(a.misalignment_arcsec, ARCSEC)
-    sc = np.zeros(len(_S))
-    sc[_S["arw"]] = g.arw_deg_rth * DEG_RTH
-    sc[_S["gm_sigma_g"]] = g.bias_instability_deg_h * DEG_H
-    sc[_S["gm_tau_g"]] = g.bias_instability_tau_s
-    sc[_S["rrw"]] = g.rrw_deg_h_rth * DEG_H_RTH
-    sc[_S["pulse_g"]] = g.pulse_weight_arcsec * ARCSEC
-    sc[_S["vrw"]] = a.vrw_ug_rthz * UG_RTHZ
-    sc[_S["gm_sigma_a"]] = a.bias_instability_ug * UG
-    sc[_S["gm_tau_a"]] = a.bias_instability_tau_s
-    sc[_S["pulse_a"]] = a.pulse_weight_mm_s * MM_S
-    temp = np.array([tc.ambient_degc, tc.warmup_rise_degc, tc.warmup_tau_s,
-                     tc.daily_amplitude_degc, tc.daily_period_s, tc.reference_degc])
-    return {
-        "vec": vec, "mat": mat, "scalars": sc, "temp": temp,
-        "arw": sc[_S["arw"]], "vrw": sc[_S["vrw"]],
-        "gm_sigma_g": sc[_S["gm_sigma_g"]], "gm_sigma_a": sc[_S["gm_sigma_a"]],
-        "on_gyro_arw": sc[_S["arw"]] > 0, "on_gyro_bias_instability": sc[_S["gm_sigma_g"]] > 0,
-        "on_gyro_rrw": sc[_S["rrw"]] > 0, "on_accel_vrw": sc[_S["vrw"]] > 0,
-        "on_accel_bias_instability": sc[_S["gm_sigma_a"]] > 0,
-    }
+    pg["g_sensitivity"] = gs
+    pa["bias"] = np.asarray(a.bias_ug) * UG
+    pa["scale_factor"] = np.asarray(a.scale_factor_ppm) * PPM
+    pa["asymmetry"] = np.asarray(a.scale_factor_asymmetry_ppm) * PPM
+    pa["quadratic"] = np.asarray(a.quadratic_ug_per_g2) * (UG / (G0 * G0))
+    pa["bias_tc"] = np.asarray(a.bias_tc_ug_per_degc) * UG
+    pa["scale_factor_tc"] = np.asarray(a.scale_factor_tc_ppm_per_degc) * PPM
+    pa["misalignment"] = misalignment_matrix(a.misalignment_arcsec, ARCSEC)
+    # the noise terms: sizes in SI and correlation times from their one declaration
+    for part, field, term in ((pg, "arw", "gyro_arw"), (pg, "gm_sigma", "gyro_bias_instability"),
+                              (pg, "rrw", "gyro_rrw"), (pg, "pulse", "gyro_quantization"),
+                              (pa, "vrw", "accel_vrw"), (pa, "gm_sigma", "accel_bias_instability"),
+                              (pa, "pulse", "accel_quantization")):
+        part[field] = _TERM[term].si(cfg)
+    pg["gm_tau"] = _TERM["gyro_bias_instability"].tau_s(cfg)
+    pa["gm_tau"] = _TERM["accel_bias_instability"].tau_s(cfg)
+    return rec
 
 
 @njit
-def _kernel(t_ns, dth, dv, vec, mat, temp, sc, n_arw, n_gmg, n_rrw, n_vrw, n_gma,
-            gm_g, rrw_g, gm_a, rem_g, rem_a, out_g, out_a, temp_out, errors_only):
-    """Per-sample error model (module doc); updates the state arrays in place."""
-    b_g, s_g, asym_g, tcb_g, tcs_g = vec[0], vec[1], vec[2], vec[3], vec[4]
-    b_a, s_a, asym_a, k2_a, tcb_a, tcs_a = vec[5], vec[6], vec[7], vec[8], vec[9], vec[10]
-    mis_g, dyn_g, gs_g, mis_a = mat[0], mat[1], mat[2], mat[3]
-    arw, gm_sig_g, gm_tau_g, rrw, pulse_g = sc[0], sc[1], sc[2], sc[3], sc[4]
-    vrw, gm_sig_a, gm_tau_a, pulse_a = sc[5], sc[6], sc[7], sc[8]
-    amb, rise, tau_w, amp, period, t_ref = temp[0], temp[1], temp[2], temp[3], temp[4], temp[5]
+def _kernel(t_ns, dth, dv, params, noise, state, out, errors_only):
+    """Per-sample error model (module doc) over N samples.
+
+    ``t_ns`` (N+1,) int64, ``dth``, ``dv`` (N, 3) true increments; ``params`` the
+    :data:`PARAMETERS` record, ``noise`` a :class:`_Noise`; updates the :data:`STATE`
+    record ``state`` in place and writes ``out`` (:class:`_Out`).
+    """
+    g, a, tc = params[0]["gyro"], params[0]["accel"], params[0]["temperature"]
+    b_g, s_g, asym_g = g["bias"], g["scale_factor"], g["asymmetry"]
+    tcb_g, tcs_g = g["bias_tc"], g["scale_factor_tc"]
+    mis_g, dyn_g, gs_g = g["misalignment"], g["dynamic_misalignment"], g["g_sensitivity"]
+    arw, rrw, pulse_g = g["arw"], g["rrw"], g["pulse"]
+    gm_sig_g, gm_tau_g = g["gm_sigma"], g["gm_tau"]
+    b_a, s_a, asym_a, k2_a = a["bias"], a["scale_factor"], a["asymmetry"], a["quadratic"]
+    tcb_a, tcs_a, mis_a = a["bias_tc"], a["scale_factor_tc"], a["misalignment"]
+    vrw, pulse_a, gm_sig_a, gm_tau_a = a["vrw"], a["pulse"], a["gm_sigma"], a["gm_tau"]
+    amb, rise, tau_w = tc["ambient_degc"], tc["warmup_rise_degc"], tc["warmup_tau_s"]
+    amp, period, t_ref = tc["daily_amplitude_degc"], tc["daily_period_s"], tc["reference_degc"]
+    n_arw, n_gmg, n_rrw = noise.gyro_arw, noise.gyro_bias_instability, noise.gyro_rrw
+    n_vrw, n_gma = noise.accel_vrw, noise.accel_bias_instability
+    s = state[0]
+    gm_g, rrw_g, gm_a = s["gyro_gm"], s["gyro_rrw"], s["accel_gm"]
+    rem_g, rem_a = s["gyro_remainder"], s["accel_remainder"]
+    out_g, out_a, temp_out = out.dtheta, out.dv, out.temperature_degc
     w_d = 2.0 * math.pi / period
     # exp(-t/tau_w) at the interval start; carried from the previous interval end
     # (the same expression of the same time, so chunking cannot change it)
-    e0 = math.exp(-(t_ns[0] / 1e9) / tau_w)
+    e0 = math.exp(-(t_ns[0] / NS) / tau_w)
     dt_prev = -1.0
     has_arw = n_arw.shape[0] > 0
     has_gmg = n_gmg.shape[0] > 0
@@ -341,9 +405,9 @@ def _kernel(t_ns, dth, dv, vec, mat, temp, sc, n_arw, n_gmg, n_rrw, n_vrw, n_gma
     sqdt = 0.0
     inv_dt = 0.0
     for k in range(dth.shape[0]):
-        t0 = t_ns[k] / 1e9
-        t1 = t_ns[k + 1] / 1e9
-        dt = (t_ns[k + 1] - t_ns[k]) / 1e9
+        t0 = t_ns[k] / NS
+        t1 = t_ns[k + 1] / NS
+        dt = (t_ns[k + 1] - t_ns[k]) / NS
         # temperature: exact interval mean of the warm-up exponential and the swing
         e1 = math.exp(-t1 / tau_w)
         tmean = amb + rise - rise * tau_w * (e0 - e1) / dt

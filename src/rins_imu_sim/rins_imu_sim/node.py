@@ -33,6 +33,9 @@ Topics (QoS from :mod:`rins_common.topics`):
   ``output_rate_hz``: the IMU block temperature of the model at ``t_j``;
 * ``/rins/imu/error_model`` (rins_msgs/ImuErrorModel, RELIABLE, TRANSIENT_LOCAL, depth 1):
   the values in effect (random constants drawn), latched once at start;
+* ``/tf`` (tf2_msgs/TFMessage): the true vehicle pose ``map -> base_link`` at the truth
+  output stamps (``map``: ENU fixed at the site), and, latched on ``/tf_static``, the site
+  in the Earth-fixed frame ``earth -> map`` (ECEF, REP-105);
 * ``/rins/flow/ack`` (rins_msgs/FlowAck): ready acks until the first ``/clock``.
 
 Flow control (producer side, :mod:`rins_common.topics`): nothing before the first
@@ -52,6 +55,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, Temperature
+from tf2_msgs.msg import TFMessage
 
 from rins_common import site as _site
 from rins_common import topics
@@ -60,11 +64,14 @@ from rins_common.ros_params import (
     ACK_QOS,
     LATCHED_QOS,
     SAMPLE_QOS,
+    TF_QOS,
+    TF_STATIC_QOS,
     declare_section,
     reject_undeclared,
     run_node,
     use_sim_clock,
 )
+from rins_common.ros_tf import tf_message, transform_msg
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
 from rins_kinematics.truth import Truth, truth_state
@@ -133,6 +140,11 @@ class ImuSimNode(Node):
         self._model_pub = self.create_publisher(ImuErrorModel, topics.IMU_ERROR_MODEL,
                                                 LATCHED_QOS)
         self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
+        self._tf_pub = self.create_publisher(TFMessage, topics.TF, TF_QOS)
+        self._tf_static_pub = self.create_publisher(TFMessage, topics.TF_STATIC, TF_STATIC_QOS)
+        pos_e, rot_e = self.site.earth_to_map()
+        self._tf_static_pub.publish(tf_message(
+            transform_msg(0, 0, topics.FRAME_EARTH, topics.FRAME_MAP, rot_e, pos_e)))
         self._clock_sub = use_sim_clock(self, self._on_clock)
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         self._ack_timer = self.create_timer(READY_ACK_PERIOD_S, self._ready_ack,
@@ -248,6 +260,12 @@ class ImuSimNode(Node):
         temp = Temperature()
         temp.header.frame_id = topics.FRAME_IMU
         sec, nsec = np.divmod(t_ns, NS)
+        pos_map, rot_map = self.site.pose_in_map(truth.lat_rad, truth.lon_rad, truth.height_m,
+                                                 truth.rot_n_vehicle)
+        for s, ns, p_m, q_m in zip(sec.tolist(), nsec.tolist(), pos_map.tolist(),
+                                   rot_map.tolist()):
+            self._tf_pub.publish(tf_message(
+                transform_msg(s, ns, topics.FRAME_MAP, topics.FRAME_VEHICLE, q_m, p_m)))
         for s, ns, q, v, tc in zip(sec.tolist(), nsec.tolist(), truth.rot_n_vehicle.tolist(),
                                    truth.vel_n.tolist(), temps):
             for msg in (fix, odom, temp):

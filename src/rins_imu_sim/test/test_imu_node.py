@@ -24,6 +24,7 @@ from rins_common import topics
 from rins_common.errors import UserError
 from rins_common.ros_params import CLOCK_QOS
 from rins_common.site import Site
+from rins_common.testing import header_stamp_ns, spin_until
 from rins_common.timing import sample_times_ns
 from rins_common.units import DEG_RTH, NS, UG_RTHZ
 from rins_imu_sim.config import ImuConfig
@@ -32,7 +33,6 @@ from rins_imu_sim.node import ACK_QOS, LATCHED_QOS, SAMPLE_QOS, ImuSimNode
 from rins_kinematics.schedule import yuan16
 from rins_kinematics.truth import Truth
 from rins_msgs.msg import FlowAck, ImuErrorModel
-from rins_tools.testing import ros_context, ros_domain, spin_until, stamp_ns  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 
@@ -118,7 +118,7 @@ def test_flow_control_stamps_and_increments(ctx):
         node.destroy_node()
         probe.node.destroy_node()
 
-    t = np.array([stamp_ns(m) for m in probe.imu])
+    t = np.array([header_stamp_ns(m) for m in probe.imu])
     assert_array_equal(t, np.arange(1, 622) * 50_000_000)
     # the core, run independently on the same keys, in one call
     t_all = sample_times_ns(RATE_HZ, 0, 622)
@@ -143,7 +143,7 @@ def test_flow_control_stamps_and_increments(ctx):
     # truth and temperature at t_j = j * 0.5 s
     t_out = np.arange(1, 63) * 500_000_000
     for msgs in (probe.fix, probe.odom, probe.temp):
-        assert_array_equal([stamp_ns(m) for m in msgs], t_out)
+        assert_array_equal([header_stamp_ns(m) for m in msgs], t_out)
     assert {(m.latitude, m.longitude, m.altitude) for m in probe.fix} == {(-33.9, 18.4, 30.0)}
     assert probe.fix[0].header.frame_id == "base_link"
     assert (probe.odom[0].header.frame_id, probe.odom[0].child_frame_id) == ("enu", "base_link")

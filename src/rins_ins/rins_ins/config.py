@@ -12,16 +12,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from rins_common.config import Key, Section, parse
+from rins_common.conventions import VERTICAL_FREE, VERTICAL_HOLD
 from rins_common.topics import FLOW_WINDOW_S
 
 #: Navigate the IMU block and un-rotate the solution for the outputs (default).
 NAV_FRAME_BLOCK = "block"
 #: Un-rotate the increments with the gimbal angles first, then navigate the vehicle.
 NAV_FRAME_VEHICLE = "vehicle"
-#: Height held to the site reference (a moored ship), vertical velocity zero (default).
-VERTICAL_HOLD = "hold"
-#: Free-inertial vertical channel (diverges with a time constant of about 9.5 min).
-VERTICAL_FREE = "free"
+# The ins.vertical modes VERTICAL_HOLD (default) and VERTICAL_FREE are
+# rins_common.conventions' (the analytic error model takes the same modes).
 
 SECTION = Section("ins", (
     Key("output_rate_hz", 1.0, "rate of /rins/ins/{fix,odom,imu,error} in simulated time [Hz]",

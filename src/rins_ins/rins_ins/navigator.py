@@ -47,7 +47,7 @@ from rins_common.site import Site
 from rins_common.units import NS
 
 from .config import NAV_FRAME_BLOCK, InsConfig
-from .strapdown import Strapdown, initial_state, output_times_ns
+from .strapdown import NavOutputs, Strapdown, initial_state, output_times_ns
 
 #: Gimbal attitudes: an (N, 4) array of ``rot_vehicle_imu`` at the sample stamps, or a
 #: function of int64 stamps returning (M, 4) (e.g. ``Schedule.rot_vehicle_imu``).
@@ -74,13 +74,6 @@ def gimbal_interval(rot_vehicle_imu_a: ArrayLike, rot_vehicle_imu_b: ArrayLike
     qa = np.asarray(rot_vehicle_imu_a, dtype=float)
     r = quat_to_rotvec(quat_mul(quat_conj(qa), rot_vehicle_imu_b))
     return r, quat_mul(qa, quat_from_rotvec(0.5 * r))
-
-
-def slerp(q_a: ArrayLike, q_b: ArrayLike, frac: ArrayLike) -> NDArray:
-    """Spherical interpolation ``q_a exp(frac rotvec(q_a^-1 q_b))``, shapes (..., 4)."""
-    qa = np.asarray(q_a, dtype=float)
-    r = quat_to_rotvec(quat_mul(quat_conj(qa), q_b))
-    return quat_mul(qa, quat_from_rotvec(np.asarray(frac, dtype=float)[..., None] * r))
 
 
 @njit
@@ -288,22 +281,31 @@ class Navigator:
         else:
             # block mode needs the gimbal only at the output samples
             q_all = None if self.block else quat_normalize(fn(t[1:]))
-        out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))
-        if self.block:
-            o = self.core.update(t, dth, dv, out_t)
-        else:
-            q_a_all = np.concatenate([self._q_prev[None, :], q_all[:-1]])
-            dth_v, dv_v = unrotate_increments(dth, dv, q_a_all, q_all)
-            o = self.core.update(t, dth_v, dv_v, out_t)
+        o = self._integrate(t, dth, dv, q_all)
         if len(o) == 0:
             # no output stamp in these samples (most calls of the node at 1 Hz outputs):
             # carry the gimbal attitude and skip the output arithmetic
-            if q_all is not None:
-                self._q_prev = q_all[-1]
-            else:
-                self._q_prev = quat_normalize(fn(t[-1:]))[0]
+            self._q_prev = q_all[-1] if q_all is not None else quat_normalize(fn(t[-1:]))[0]
             self._t_ns = int(t[-1])
             return _EMPTY
+        sol = self._solution(t, dth, dv, o, q_all, fn)
+        self._t_ns = int(t[-1])
+        return sol
+
+    def _integrate(self, t: NDArray, dth: NDArray, dv: NDArray, q_all: NDArray | None
+                   ) -> NavOutputs:
+        """The strapdown over the chunk, in the navigated frame, to the output stamps."""
+        out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))
+        if self.block:
+            return self.core.update(t, dth, dv, out_t)
+        q_a_all = np.concatenate([self._q_prev[None, :], q_all[:-1]])
+        dth_v, dv_v = unrotate_increments(dth, dv, q_a_all, q_all)
+        return self.core.update(t, dth_v, dv_v, out_t)
+
+    def _solution(self, t: NDArray, dth: NDArray, dv: NDArray, o: NavOutputs,
+                  q_all: NDArray | None, fn: Callable[[NDArray], NDArray] | None
+                  ) -> NavSolution:
+        """The vehicle solution at the output stamps ``o`` (and the gimbal carried on)."""
         k = o.sample
         # gimbal at both ends of each output's sample interval, and at the stamp
         if q_all is not None:
@@ -327,7 +329,6 @@ class Navigator:
             rot_n_vehicle = o.rot_n_b
             rot_n_imu = quat_mul(o.rot_n_b, q_out)
         self._q_prev = q_end
-        self._t_ns = int(t[-1])
         return NavSolution(t_ns=o.t_ns, lat_rad=o.lat_rad, lon_rad=o.lon_rad,
                            height_m=o.height_m, vel_n=o.vel_n, rot_n_vehicle=rot_n_vehicle,
                            rot_n_imu=rot_n_imu, rot_vehicle_imu=q_out,
@@ -351,4 +352,4 @@ _EMPTY = _make_empty_solution()
 
 
 __all__ = ["Navigator", "NavSolution", "GimbalSource", "vehicle_attitude",
-           "unrotate_increments", "gimbal_interval", "slerp"]
+           "unrotate_increments", "gimbal_interval"]

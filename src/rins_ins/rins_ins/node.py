@@ -34,6 +34,14 @@ Samples are navigated in batches (every ``ACK_EVERY_SAMPLES`` released samples a
 each clock step) through the compiled core (:class:`rins_ins.navigator.Navigator`);
 pairing and fault handling are :class:`rins_ins.sync.StreamSync`'s, the message
 contents :mod:`rins_ins.outputs`' (shared with the batch engine).
+
+Fix covariance: the INS knows nothing of the simulator. Its ``/rins/ins/fix`` carries a
+position covariance only when one is injected: a ``covariance_source`` (a function of
+the stamp), or a ``covariance_model`` the node calls with the latched ``/rins/scenario``
+YAML (and its own :class:`InsConfig`) to build one; the emulated unit's process,
+:mod:`rins_tools.emulated_ins`, injects the analytic model's tracker that way. Without
+either the fix covariance is ``COVARIANCE_TYPE_UNKNOWN`` (zeros), and so it stays when the
+model gives no source for the scenario or refuses it (one warning).
 """
 from __future__ import annotations
 
@@ -44,7 +52,6 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -53,7 +60,6 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import String
 
-from rins_analytic.linear import CovarianceTracker
 from rins_common import site as _site
 from rins_common import topics
 from rins_common.config import Section
@@ -74,7 +80,7 @@ from rins_msgs.msg import FlowAck, GimbalState, NavError
 from . import outputs
 from .config import SECTION, InsConfig
 from .navigator import Navigator, NavSolution
-from .sync import StreamSync, TruthBuffer
+from .sync import StreamSync, TruthBuffer, TruthState
 
 NODE_NAME = "ins"
 #: Ready-ack period on the steady clock [s].
@@ -89,6 +95,12 @@ DIAGNOSTICS_PERIOD_NS = NS
 
 #: A covariance source: ``f(t_ns) -> (cov_enu_m2 (3, 3), COVARIANCE_TYPE_*)`` or None.
 CovarianceSource = Callable[[int], "tuple[np.ndarray, int] | None"]
+#: A covariance model: ``f(scenario_yaml, ins_config) -> CovarianceSource`` or None (no
+#: stochastic term); raises UserError or ValueError for a scenario it cannot use.
+CovarianceModel = Callable[[str, InsConfig], "CovarianceSource | None"]
+
+#: Every parameter of the node (``ins.*`` without prefix, ``site.*``).
+PARAMETERS = Section("", SECTION.items + (_site.SECTION,))
 
 
 def _stamp_ns(header) -> int:
@@ -110,9 +122,13 @@ class InsNode(Node):
 
     Parameters
     ----------
-    covariance_source : callable, optional
-        ENU position covariance of the solution at a stamp (the analytic model);
-        without one the fix covariance is ``COVARIANCE_TYPE_UNKNOWN``.
+    covariance_source : CovarianceSource, optional
+        ENU position covariance of the solution at a stamp.
+    covariance_model : CovarianceModel, optional
+        Used when no ``covariance_source`` is given: called with the latched
+        ``/rins/scenario`` YAML and the node's :class:`InsConfig` when it arrives, its
+        source used from then on. Without either the fix covariance is
+        ``COVARIANCE_TYPE_UNKNOWN``.
     **kwargs
         For :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
 
@@ -123,25 +139,28 @@ class InsNode(Node):
         one log line and exit status 2.
     """
 
-    def __init__(self, covariance_source: CovarianceSource | None = None, **kwargs) -> None:
+    def __init__(self, covariance_source: CovarianceSource | None = None,
+                 covariance_model: CovarianceModel | None = None, **kwargs) -> None:
         super().__init__(NODE_NAME, **kwargs)
         try:
-            self._configure(covariance_source)
+            self._configure(covariance_source, covariance_model)
         except BaseException:
             self.destroy_node()
             raise
 
-    def _configure(self, covariance_source: CovarianceSource | None) -> None:
+    def _configure(self, covariance_source: CovarianceSource | None,
+                   covariance_model: CovarianceModel | None) -> None:
         values = declare_section(self, SECTION)
         site_values = declare_section(self, _site.SECTION, prefix="site")
         reject_undeclared(self)
         self.config = InsConfig.from_dict(values, prefix="")
         self.site = _site.Site.from_dict(site_values, prefix="site")
         self.covariance_source = covariance_source
-        if covariance_source is None:
-            # The fix covariance comes from the sensor specification in the scenario
-            # (its 1-sigma keys and noise), never from the drawn constants: an INS knows
-            # the distribution of its sensor errors, not their values.
+        self._covariance_model = covariance_model
+        if covariance_source is None and covariance_model is not None:
+            # The model takes the sensor specification in the scenario (its 1-sigma keys
+            # and noise), never the drawn constants: an INS knows the distribution of its
+            # sensor errors, not their values.
             self.create_subscription(String, topics.SCENARIO, self._on_scenario, LATCHED_QOS)
         self.sync = StreamSync(self.config)
         self.truth = TruthBuffer(self.config)
@@ -362,19 +381,17 @@ class InsNode(Node):
         """Publish the NavError of the outputs whose truth is known (or known missing)."""
         while self._waiting:
             t, lat, lon, h, vel, q, st, n_imu = self._waiting[0]
-            truth = self.truth.lookup(t)
-            if truth is None and not final:
+            truth = self.truth.find(t)
+            if truth.state is TruthState.WAIT and not final:
                 break
-            if truth is None:
-                truth = False
             self._waiting.popleft()
-            if truth is False:
+            if truth.sample is None:     # missing (or, with final, never to come)
                 errors: Mapping[str, Any] = outputs.NAN_ERRORS
                 st |= outputs.STATUS_NO_TRUTH
                 self.sync.counters.no_truth += 1
             else:
                 e = outputs.nav_errors(np.array([lat]), np.array([lon]), np.array([h]),
-                                       vel[None, :], q[None, :], truth)
+                                       vel[None, :], q[None, :], truth.sample)
                 errors = {k: v[0] for k, v in e.items()}
             counters = outputs.Counters(**self.sync.counters.as_dict())
             counters.imu_samples = n_imu
@@ -398,21 +415,17 @@ class InsNode(Node):
             arr.status.append(ds)
         self._diag_pub.publish(arr)
 
-
-
     def _on_scenario(self, msg: String) -> None:
-        """Build the covariance source from the latched ``/rins/scenario`` YAML."""
-        if self.covariance_source is not None:
+        """Build the covariance source with the injected model from ``/rins/scenario``."""
+        if self.covariance_source is not None or self._covariance_model is None:
             return
         try:
-            data = yaml.safe_load(msg.data) or {}
-            tracker = CovarianceTracker.from_sections(
-                data.get("site"), data.get("turntable"), data.get("imu"), self.config.vertical)
-        except (UserError, yaml.YAMLError, ValueError, TypeError, AttributeError) as exc:
+            source = self._covariance_model(msg.data, self.config)
+        except (UserError, ValueError, TypeError, AttributeError) as exc:
             self.get_logger().warning(f"/rins/scenario gives no fix covariance: {exc}")
             return
-        if tracker.enabled:
-            self.covariance_source = tracker
+        if source is not None:
+            self.covariance_source = source
             self.get_logger().info("fix covariance from the scenario's sensor specification")
 
 
@@ -422,8 +435,12 @@ def _after(sol: NavSolution, n: int) -> int:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback)."""
-    return run_node(InsNode, NODE_NAME, Section("", SECTION.items + (_site.SECTION,)), args)
+    """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback).
+
+    No covariance model is injected: the fix covariance is ``COVARIANCE_TYPE_UNKNOWN``
+    (the emulated unit's INS, with the analytic model's, is
+    :func:`rins_tools.emulated_ins.main`)."""
+    return run_node(InsNode, NODE_NAME, PARAMETERS, args)
 
 
 if __name__ == "__main__":

@@ -34,6 +34,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common import earth
+from rins_common.conventions import (
+    COVARIANCE_TYPE_APPROXIMATED,
+    COVARIANCE_TYPE_DIAGONAL_KNOWN,
+    COVARIANCE_TYPE_KNOWN,
+    COVARIANCE_TYPE_UNKNOWN,
+)
 from rins_common.rotation import dcm_to_rpy, quat_conj, quat_rotate, quat_to_dcm
 from rins_common.topics import FRAME_NAV, FRAME_VEHICLE
 from rins_common.units import ARCSEC, DEG, NMI, NS
@@ -55,11 +61,8 @@ STATUS_NAMES: dict[int, str] = {
     STATUS_BACKWARDS: "backwards", STATUS_CLOCK_JUMP: "clock_jump",
     STATUS_NO_TRUTH: "no_truth"}
 
-# sensor_msgs/NavSatFix and NavSatStatus constants.
-COVARIANCE_TYPE_UNKNOWN = 0
-COVARIANCE_TYPE_APPROXIMATED = 1
-COVARIANCE_TYPE_DIAGONAL_KNOWN = 2
-COVARIANCE_TYPE_KNOWN = 3
+# sensor_msgs/NavSatStatus constants (the NavSatFix COVARIANCE_TYPE_* are imported from
+# rins_common.conventions, shared with the analytic error model).
 NAVSAT_STATUS_NO_FIX = -1
 NAVSAT_STATUS_FIX = 0
 
@@ -284,5 +287,6 @@ def status_text(status: int) -> str:
 
 __all__ = ["Counters", "TruthSample", "nav_errors", "NAN_ERRORS", "fix_fields", "odom_fields",
            "imu_fields", "nav_error_fields", "diagnostic_fields", "local_enu_m", "omega_nv_v",
-           "stamp_fields", "header_fields", "status_text"] + [
-           n for n in dir() if n.startswith(("STATUS_", "COVARIANCE_TYPE_"))]
+           "stamp_fields", "header_fields", "status_text", "COVARIANCE_TYPE_UNKNOWN",
+           "COVARIANCE_TYPE_APPROXIMATED", "COVARIANCE_TYPE_DIAGONAL_KNOWN",
+           "COVARIANCE_TYPE_KNOWN"] + [n for n in dir() if n.startswith("STATUS_")]

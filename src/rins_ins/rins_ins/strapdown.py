@@ -83,14 +83,33 @@ from rins_common.units import ARCSEC
 
 from .config import InsConfig
 
-# Layout of the packed state vector carried between kernel calls.
-_LAT, _LON, _H = 0, 1, 2
-_VEL = 3          # 3..5  vel_n (E, N, U) [m/s]
-_Q = 6            # 6..9  q_nb (x, y, z, w)
-_PDTH = 10        # 10..12 previous dtheta [rad]
-_PDV = 13         # 13..15 previous dv [m/s]
-_HAS_PREV = 16    # 1.0 once a previous sample exists
-_NSTATE = 17
+# The records crossing the kernel boundary: numpy structured arrays, read and written by
+# field name on both sides (numba compiles field access to fixed offsets: no cost).
+
+#: The state the kernel carries between calls (a record array of length 1).
+CARRIED = np.dtype([
+    ("lat_rad", np.float64), ("lon_rad", np.float64), ("height_m", np.float64),
+    ("vel_n", np.float64, (3,)),        # ENU [m/s]
+    ("rot_n_b", np.float64, (4,)),      # q_nb (x, y, z, w)
+    ("prev_dtheta", np.float64, (3,)),  # the previous sample's increments, for the coning
+    ("prev_dv", np.float64, (3,)),      # and sculling terms [rad], [m/s]
+    ("has_prev", np.bool_),             # a previous sample exists
+], align=True)
+
+#: The kernel's settings (a record array of length 1): the vertical channel.
+SETTINGS = np.dtype([
+    ("hold_height", np.bool_),          # ins.vertical: hold
+    ("height_ref_m", np.float64),       # the height it is held at [m]
+], align=True)
+
+#: One output of the kernel, at an output stamp: the fields of :class:`NavOutputs`
+#: but the stamp, by the same names (an (M,) record array; NavOutputs holds its fields).
+OUTPUT = np.dtype([
+    ("lat_rad", np.float64), ("lon_rad", np.float64), ("height_m", np.float64),
+    ("vel_n", np.float64, (3,)), ("rot_n_b", np.float64, (4,)),
+    ("sample", np.int64),               # index in the chunk of the sample holding the stamp
+    ("frac", np.float64),               # position of the stamp in its interval
+], align=True)
 
 
 @dataclass(frozen=True)
@@ -136,6 +155,12 @@ class NavOutputs:
         contains the stamp.
     frac : (M,) float
         Position of the stamp in that interval (1.0 on the sample stamp itself).
+
+    Notes
+    -----
+    All but ``t_ns`` are fields of the kernel's one :data:`OUTPUT` record array (views,
+    so not contiguous); the outputs of a chunk without an output stamp are one shared,
+    read-only instance.
     """
 
     t_ns: NDArray
@@ -192,7 +217,7 @@ def initial_state(site: Site, config: InsConfig, rot_vehicle_imu0: ArrayLike = I
 def output_times_ns(rate_hz: float, t0_ns: int, t1_ns: int) -> NDArray:
     """Output stamps ``t_j = round(j * 1e9 / rate_hz)``, j >= 1, with ``t0 < t_j <= t1``.
 
-    Uses :func:`rins_imu_sim.timing.sample_times_ns`, so output stamps are exactly
+    Uses :func:`rins_common.timing.sample_times_ns`, so output stamps are exactly
     the truth topics' stamps.
     """
     if t1_ns <= t0_ns:
@@ -204,13 +229,16 @@ def output_times_ns(rate_hz: float, t0_ns: int, t1_ns: int) -> NDArray:
 
 
 @njit
-def _kernel(t_ns, dth, dv, st, hold, h_ref, out_t,
-            o_lat, o_lon, o_h, o_vel, o_q, o_k, o_f):
+def _kernel(t_ns, dth, dv, out_t, settings, carried, out):
     """Sequential strapdown over N samples (equations S1-S12 of the module docstring).
 
-    ``st`` (packed state, updated in place); outputs written at ``out_t`` stamps.
-    Returns the number of outputs written.
+    ``settings`` (:data:`SETTINGS`) and ``carried`` (:data:`CARRIED`, updated in place)
+    are record arrays of length 1; the state at the ``out_t`` stamps is written to ``out``
+    (:data:`OUTPUT`, at least as long as ``out_t``). Returns the number of outputs written.
     """
+    st = carried[0]
+    hold = settings[0]["hold_height"]
+    h_ref = settings[0]["height_ref_m"]
     n = dth.shape[0]
     n_out = out_t.shape[0]
     m = 0
@@ -219,21 +247,23 @@ def _kernel(t_ns, dth, dv, st, hold, h_ref, out_t,
     qb = np.empty(4)
     qt = np.empty(4)
     rv = np.empty(3)
-    lat = st[_LAT]
-    lon = st[_LON]
-    h = st[_H]
-    ve = st[_VEL]
-    vn = st[_VEL + 1]
-    vu = st[_VEL + 2]
-    for i in range(4):
-        q[i] = st[_Q + i]
-    p0 = st[_PDTH]
-    p1 = st[_PDTH + 1]
-    p2 = st[_PDTH + 2]
-    u0 = st[_PDV]
-    u1 = st[_PDV + 1]
-    u2 = st[_PDV + 2]
-    has_prev = st[_HAS_PREV] > 0.5
+    lat = st["lat_rad"]
+    lon = st["lon_rad"]
+    h = st["height_m"]
+    vel = st["vel_n"]
+    ve = vel[0]
+    vn = vel[1]
+    vu = vel[2]
+    q[:] = st["rot_n_b"]
+    pdth = st["prev_dtheta"]
+    p0 = pdth[0]
+    p1 = pdth[1]
+    p2 = pdth[2]
+    pdv = st["prev_dv"]
+    u0 = pdv[0]
+    u1 = pdv[1]
+    u2 = pdv[2]
+    has_prev = st["has_prev"]
     # skip output stamps at or before the chunk start (written by the previous chunk)
     while m < n_out and out_t[m] <= t_ns[0]:
         m += 1
@@ -327,25 +357,27 @@ def _kernel(t_ns, dth, dv, st, hold, h_ref, out_t,
         # outputs at the stamps inside (t_{k-1}, t_k]
         t_end = t_ns[k + 1]
         while m < n_out and out_t[m] <= t_end:
-            j = n_written
+            o = out[n_written]
+            o_vel = o["vel_n"]
+            o_q = o["rot_n_b"]
             if out_t[m] == t_end:
-                o_lat[j] = lat
-                o_lon[j] = lon
-                o_h[j] = h
-                o_vel[j, 0] = ve
-                o_vel[j, 1] = vn
-                o_vel[j, 2] = vu
+                o["lat_rad"] = lat
+                o["lon_rad"] = lon
+                o["height_m"] = h
+                o_vel[0] = ve
+                o_vel[1] = vn
+                o_vel[2] = vu
                 for i in range(4):
-                    o_q[j, i] = q[i]
-                o_f[j] = 1.0
+                    o_q[i] = q[i]
+                o["frac"] = 1.0
             else:
                 fr = (out_t[m] - t_ns[k]) / (t_end - t_ns[k])
-                o_lat[j] = lat_old + fr * (lat - lat_old)
-                o_lon[j] = lon_old + fr * (lon - lon_old)
-                o_h[j] = h_old + fr * (h - h_old)
-                o_vel[j, 0] = ve_old + fr * (ve - ve_old)
-                o_vel[j, 1] = vn_old + fr * (vn - vn_old)
-                o_vel[j, 2] = vu_old + fr * (vu - vu_old)
+                o["lat_rad"] = lat_old + fr * (lat - lat_old)
+                o["lon_rad"] = lon_old + fr * (lon - lon_old)
+                o["height_m"] = h_old + fr * (h - h_old)
+                o_vel[0] = ve_old + fr * (ve - ve_old)
+                o_vel[1] = vn_old + fr * (vn - vn_old)
+                o_vel[2] = vu_old + fr * (vu - vu_old)
                 dot = q_old0 * q[0] + q_old1 * q[1] + q_old2 * q[2] + q_old3 * q[3]
                 sg = 1.0 if dot >= 0.0 else -1.0
                 qt[0] = (1.0 - fr) * q_old0 + fr * sg * q[0]
@@ -354,26 +386,25 @@ def _kernel(t_ns, dth, dv, st, hold, h_ref, out_t,
                 qt[3] = (1.0 - fr) * q_old3 + fr * sg * q[3]
                 qnormalize_s(qt)
                 for i in range(4):
-                    o_q[j, i] = qt[i]
-                o_f[j] = fr
-            o_k[j] = k
+                    o_q[i] = qt[i]
+                o["frac"] = fr
+            o["sample"] = k
             n_written += 1
             m += 1
-    st[_LAT] = lat
-    st[_LON] = lon
-    st[_H] = h
-    st[_VEL] = ve
-    st[_VEL + 1] = vn
-    st[_VEL + 2] = vu
-    for i in range(4):
-        st[_Q + i] = q[i]
-    st[_PDTH] = p0
-    st[_PDTH + 1] = p1
-    st[_PDTH + 2] = p2
-    st[_PDV] = u0
-    st[_PDV + 1] = u1
-    st[_PDV + 2] = u2
-    st[_HAS_PREV] = 1.0 if has_prev else 0.0
+    st["lat_rad"] = lat
+    st["lon_rad"] = lon
+    st["height_m"] = h
+    vel[0] = ve
+    vel[1] = vn
+    vel[2] = vu
+    st["rot_n_b"][:] = q
+    pdth[0] = p0
+    pdth[1] = p1
+    pdth[2] = p2
+    pdv[0] = u0
+    pdv[1] = u1
+    pdv[2] = u2
+    st["has_prev"] = has_prev
     return n_written
 
 
@@ -399,18 +430,20 @@ class Strapdown:
     def __init__(self, state: NavState, config: InsConfig, height_ref_m: float | None = None):
         self.config = config
         self.height_ref_m = float(state.height_m if height_ref_m is None else height_ref_m)
+        self._settings = np.zeros(1, dtype=SETTINGS)
+        self._settings["hold_height"] = config.hold_height
+        self._settings["height_ref_m"] = self.height_ref_m
         self.reset(state)
 
     def reset(self, state: NavState) -> None:
         """Restart from ``state`` (forgets the previous increments)."""
-        st = np.zeros(_NSTATE)
-        st[_LAT], st[_LON], st[_H] = state.lat_rad, state.lon_rad, state.height_m
-        if self.config.hold_height:
-            st[_H] = self.height_ref_m
-        st[_VEL:_VEL + 3] = state.vel_n
+        st = np.zeros(1, dtype=CARRIED)
+        st["lat_rad"], st["lon_rad"] = state.lat_rad, state.lon_rad
+        st["height_m"] = self.height_ref_m if self.config.hold_height else state.height_m
+        st["vel_n"] = state.vel_n
         q = np.asarray(state.rot_n_b, dtype=float)
-        st[_Q:_Q + 4] = q / np.linalg.norm(q)
-        self._st = st
+        st["rot_n_b"] = q / np.linalg.norm(q)
+        self._carried = st
         self._t_ns = int(state.t_ns)
 
     @property
@@ -421,10 +454,10 @@ class Strapdown:
     @property
     def state(self) -> NavState:
         """The current state (a copy)."""
-        st = self._st
-        return NavState(t_ns=self._t_ns, lat_rad=float(st[_LAT]), lon_rad=float(st[_LON]),
-                        height_m=float(st[_H]), vel_n=st[_VEL:_VEL + 3].copy(),
-                        rot_n_b=st[_Q:_Q + 4].copy())
+        st = self._carried[0]
+        return NavState(t_ns=self._t_ns, lat_rad=float(st["lat_rad"]),
+                        lon_rad=float(st["lon_rad"]), height_m=float(st["height_m"]),
+                        vel_n=st["vel_n"].copy(), rot_n_b=st["rot_n_b"].copy())
 
     def update(self, t_ns: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike,
                out_t_ns: ArrayLike | None = None) -> NavOutputs:
@@ -457,20 +490,35 @@ class Strapdown:
             out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))
         else:
             out_t = np.ascontiguousarray(out_t_ns, dtype=np.int64)
-        m = len(out_t)
-        o_lat, o_lon, o_h = np.empty(m), np.empty(m), np.empty(m)
-        o_vel, o_q = np.empty((m, 3)), np.empty((m, 4))
-        o_k, o_f = np.empty(m, dtype=np.int64), np.empty(m)
+        out = np.empty(len(out_t), dtype=OUTPUT) if len(out_t) else _NO_ROOM
+        w = 0
         if n:
-            w = _kernel(t, dth, dv, self._st, self.config.hold_height, self.height_ref_m,
-                        out_t, o_lat, o_lon, o_h, o_vel, o_q, o_k, o_f)
+            w = _kernel(t, dth, dv, out_t, self._settings, self._carried, out)
             self._t_ns = int(t[-1])
-        else:
-            w = 0
+        if w == 0:
+            return _NO_OUTPUTS
         first = int(np.searchsorted(out_t, t[0], side="right"))
-        return NavOutputs(t_ns=out_t[first:first + w].copy(), lat_rad=o_lat[:w],
-                          lon_rad=o_lon[:w], height_m=o_h[:w], vel_n=o_vel[:w],
-                          rot_n_b=o_q[:w], sample=o_k[:w], frac=o_f[:w])
+        o = out[:w]
+        return NavOutputs(t_ns=out_t[first:first + w].copy(), lat_rad=o["lat_rad"],
+                          lon_rad=o["lon_rad"], height_m=o["height_m"], vel_n=o["vel_n"],
+                          rot_n_b=o["rot_n_b"], sample=o["sample"], frac=o["frac"])
+
+
+#: Room for no output (most chunks of the node): shared, and writable, so that the kernel
+#: keeps one compiled signature (nothing is ever written to it).
+_NO_ROOM = np.empty(0, dtype=OUTPUT)
+
+
+def _no_outputs() -> NavOutputs:
+    fields = {name: np.zeros(0, dtype=OUTPUT)[name] for name in OUTPUT.names}
+    fields["t_ns"] = np.zeros(0, dtype=np.int64)
+    for a in fields.values():
+        a.flags.writeable = False
+    return NavOutputs(**fields)
+
+
+#: The outputs of a chunk without an output stamp: one shared, read-only instance.
+_NO_OUTPUTS = _no_outputs()
 
 
 __all__ = ["NavState", "NavOutputs", "Strapdown", "initial_state", "output_times_ns"]

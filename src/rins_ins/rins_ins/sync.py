@@ -43,9 +43,25 @@ Faults (each counted and flagged on the outputs it affects)
 
 The interval of every released sample is ``[previous released stamp, its stamp]``;
 the increments are the interval means times its length.
+
+Epochs and flags
+----------------
+An *epoch* is the stream from its start, or from a clock jump back, to the next jump;
+:class:`_Epoch` holds its time base, and a jump replaces it whole. A stream that
+restarts on its own before the INS does (the gimbal or the truth streams jumping back
+first) keeps its new samples for the coming epoch: :class:`_Restartable`, the one home
+of that rule, which both the gimbal buffer and :class:`TruthBuffer` are.
+
+The flags of a sample travel with it, in its segment's ``status``; a sample that
+leaves no interval of its own hands its flags on, the one way a flag is carried: a
+dropped sample (duplicate, backwards, non-finite) to the next sample accepted, the
+restart sample (its interval lies before it) to the next sample released. Events not
+tied to a sample (a non-finite gimbal sample, a clock jump) are also reported by
+:meth:`StreamSync.take_events`, for the next output.
 """
 from __future__ import annotations
 
+import enum
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -53,11 +69,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rins_common.rotation import quat_from_rotvec, quat_mul, quat_normalize
+from rins_common.rotation import IDENTITY, quat_from_rotvec, quat_mul, quat_normalize, slerp
 from rins_common.units import NS
 
 from .config import InsConfig
-from .navigator import slerp
 from .outputs import (
     STATUS_BACKWARDS,
     STATUS_CLOCK_JUMP,
@@ -66,10 +81,16 @@ from .outputs import (
     STATUS_IMU_GAP,
     STATUS_NONFINITE,
     Counters,
+    TruthSample,
 )
 
-_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+# plain tuples: the per-sample path of the node uses no numpy
+_IDENTITY = tuple(float(x) for x in IDENTITY)
 _ZERO3 = (0.0, 0.0, 0.0)
+
+
+def _ns(seconds: float) -> int:
+    return int(round(seconds * NS))
 
 
 @dataclass
@@ -111,7 +132,6 @@ class _Imu:
     omega: tuple[float, float, float]
     accel: tuple[float, float, float]
     status: int = 0
-    restart: bool = False      # the first sample after a clock jump: marks the new start
 
 
 @dataclass
@@ -133,6 +153,95 @@ class _Open:
     status: list[int] = field(default_factory=list)
 
 
+@dataclass
+class _Epoch:
+    """The IMU stream's time base between two clock jumps back (module docstring)."""
+
+    last_t: int                       # newest released stamp: the next interval's start
+    newest_imu: int | None = None     # newest accepted IMU stamp
+    now_ns: int | None = None         # newest /clock
+    period_ns: int | None = None      # nominal IMU period: the shortest stamp step seen
+    restart: bool = False             # its first sample restarts navigation (till released)
+    carry: int = 0                    # STATUS_* handed on to the next accepted sample
+
+    @property
+    def newest(self) -> int:
+        """Newest IMU stamp known: accepted, else released."""
+        return self.last_t if self.newest_imu is None else self.newest_imu
+
+
+class _Restartable:
+    """Stamped samples of one stream that may jump back (restart) on its own.
+
+    ``newest`` is the newest stamp seen; ``ahead`` says that the stream has restarted
+    before the consumer did, so that what it holds belongs to the epoch the consumer
+    is about to begin. Subclasses say what :meth:`_clear` forgets.
+    """
+
+    def __init__(self, jump_ns: int):
+        self._jump_ns = jump_ns
+        self.newest: int | None = None
+        self.ahead = False
+
+    def _clear(self) -> None:
+        raise NotImplementedError
+
+    def jumped_back(self, t: int) -> bool:
+        """``t`` lies more than ``ins.clock_jump_s`` before the newest stamp."""
+        return self.newest is not None and self.newest - t > self._jump_ns
+
+    def note(self, t: int) -> None:
+        """A time seen on this stream (or on the stream it follows)."""
+        self.newest = t if self.newest is None else max(self.newest, t)
+
+    def forget(self) -> None:
+        """Forget every sample and the newest time."""
+        self._clear()
+        self.newest = None
+
+    def restart(self) -> None:
+        """A clock jump back (navigation restarts): forget the old epoch's samples, unless
+        the stream has already restarted (its new samples are kept)."""
+        if not self.ahead:
+            self.forget()
+        self.ahead = False
+
+
+class _GimbalBuffer(_Restartable):
+    """Gimbal samples by stamp, in arrival (= stamp) order, at most ``max_len``."""
+
+    def __init__(self, jump_ns: int, max_len: int):
+        super().__init__(jump_ns)
+        self._max = max_len
+        self.samples: dict[int, _Gimbal] = {}
+        self._order: deque[int] = deque()
+
+    def _clear(self) -> None:
+        self.samples.clear()
+        self._order.clear()
+
+    def add(self, t: int, g: _Gimbal) -> None:
+        self.samples[t] = g
+        self._order.append(t)
+        if self.newest is None or t > self.newest:   # note(t), inlined (once per sample)
+            self.newest = t
+        while len(self._order) > self._max:
+            self.samples.pop(self._order.popleft(), None)
+
+    def after(self, t: int) -> tuple[int, _Gimbal] | None:
+        """The oldest sample newer than ``t``."""
+        for tg in self._order:
+            if tg > t and tg in self.samples:
+                return tg, self.samples[tg]
+        return None
+
+    def evict(self, t: int) -> None:
+        """Samples at or before a released stamp are no longer needed (unless they belong
+        to a restarted stream waiting for the IMU's restart)."""
+        while not self.ahead and self._order and self._order[0] <= t:
+            self.samples.pop(self._order.popleft(), None)
+
+
 class StreamSync:
     """Exact-stamp synchroniser of the IMU and gimbal streams (see module docstring).
 
@@ -148,28 +257,17 @@ class StreamSync:
     def __init__(self, config: InsConfig, t0_ns: int = 0):
         self.config = config
         self.counters = Counters()
-        self._timeout_ns = int(round(config.sync_timeout_s * NS))
-        self._jump_ns = int(round(config.clock_jump_s * NS))
+        self._timeout_ns = _ns(config.sync_timeout_s)
+        self._jump_ns = _ns(config.clock_jump_s)
         self._max = int(config.sync_buffer_samples)
         self._pending: deque[_Imu] = deque()
-        self._gimbal: dict[int, _Gimbal] = {}
-        self._gimbal_order: deque[int] = deque()   # stamps in arrival (= stamp) order
-        self._newest_imu: int | None = None        # newest accepted IMU stamp
-        self._newest_gimbal: int | None = None
-        self._now_ns: int | None = None            # newest /clock
-        self._last_t = int(t0_ns)                  # newest released stamp
+        self._gimbal = _GimbalBuffer(self._jump_ns, self._max)
+        self._epoch = _Epoch(last_t=int(t0_ns))
         self._last_g: tuple[int, _Gimbal] = (int(t0_ns), _Gimbal(_IDENTITY, _ZERO3))
-        self._period_ns: int | None = None
-        self._gimbal_new_epoch = False             # gimbal restarted before the IMU
-        self._carry = 0                            # flags for the next accepted sample
-        self._carry_next = 0                       # flags for the next released sample
         self._segments: list[Segment] = []
         self._open = _Open(False, np.array(_IDENTITY))
         self._open.t.append(int(t0_ns))
-        # STATUS_* of events not tied to an IMU sample (a non-finite gimbal sample, a
-        # clock jump seen on /clock) since the last take_events; the flags of a sample
-        # travel with it in its segment's status, so they land on the output covering it
-        self.events = 0
+        self._events = 0      # STATUS_* of events since the last take_events
 
     # -- input ------------------------------------------------------------------------
     def add_imu(self, t_ns: int, omega_ib_b: ArrayLike, f_b: ArrayLike) -> None:
@@ -178,30 +276,30 @@ class StreamSync:
         # plain floats: this runs once per sample in the node (no numpy per sample)
         w = tuple(map(float, omega_ib_b))
         a = tuple(map(float, f_b))
-        newest = self._last_t if self._newest_imu is None else self._newest_imu
-        # a dropped duplicate or backwards sample is flagged on the next accepted sample,
-        # so the flag lands on the output covering the stream position where it came,
-        # whatever the batching of the node
+        e = self._epoch
+        newest = e.last_t if e.newest_imu is None else e.newest_imu   # e.newest, inlined
+        # a dropped sample's flags go on the next accepted sample, so they land on the
+        # output covering the stream position where it came, whatever the node's batching
         if t == newest:
-            self._carry |= STATUS_DUPLICATE
+            e.carry |= STATUS_DUPLICATE
             self.counters.duplicates += 1
             return
         if t < newest:
             if newest - t > self._jump_ns:
                 self._clock_jump(t, w, a)
             else:
-                self._carry |= STATUS_BACKWARDS
+                e.carry |= STATUS_BACKWARDS
                 self.counters.backwards += 1
             return
-        self._newest_imu = t
+        e.newest_imu = t
         if not all(map(math.isfinite, w + a)):
             # dropped; the next valid sample bridges its interval (no gap counted)
-            self._flag(STATUS_NONFINITE)
+            self._events |= STATUS_NONFINITE
             self.counters.nonfinite += 1
-            self._carry |= STATUS_NONFINITE
+            e.carry |= STATUS_NONFINITE
             return
-        self._pending.append(_Imu(t, w, a, self._carry))
-        self._carry = 0
+        self._pending.append(_Imu(t, w, a, e.carry))
+        e.carry = 0
         self._release()
 
     def add_gimbal(self, t_ns: int, rot_vehicle_imu: ArrayLike, omega_vi_i: ArrayLike) -> None:
@@ -209,43 +307,39 @@ class StreamSync:
         t = int(t_ns)
         q = tuple(map(float, rot_vehicle_imu))
         w = tuple(map(float, omega_vi_i))
-        if self._newest_gimbal is not None and self._newest_gimbal - t > self._jump_ns:
+        gb, e = self._gimbal, self._epoch
+        imu = e.last_t if e.newest_imu is None else e.newest_imu      # e.newest, inlined
+        if gb.newest is not None and gb.newest - t > self._jump_ns:   # gb.jumped_back(t)
             # the gimbal stream restarted: forget the old epoch; its new samples are
             # kept for the IMU stream's restart unless that has already happened
-            self._gimbal.clear()
-            self._gimbal_order.clear()
-            imu = self._last_t if self._newest_imu is None else self._newest_imu
-            self._gimbal_new_epoch = self._newest_gimbal - imu <= self._jump_ns
-            self._newest_gimbal = None
+            ahead = gb.newest - imu <= self._jump_ns
+            gb.forget()
+            gb.ahead = ahead
         norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
         if not all(map(math.isfinite, q + w)) or not norm > 0.0:
-            self._flag(STATUS_NONFINITE)
+            self._events |= STATUS_NONFINITE
             self.counters.nonfinite += 1
-            self._note_gimbal_time(t)
+            gb.note(t)
             self._release()
             return
-        imu = self._last_t if self._newest_imu is None else self._newest_imu
-        stale = t < self._last_t and not self._gimbal_new_epoch
+        stale = t < e.last_t and not gb.ahead
         # far ahead of the IMU: a sample of an epoch the IMU stream has already left
-        ahead = t - imu > self._jump_ns and not self._gimbal_new_epoch
-        if t in self._gimbal or stale or ahead:
+        future = t - imu > self._jump_ns and not gb.ahead
+        if t in gb.samples or stale or future:
             return
-        self._gimbal[t] = _Gimbal((q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm), w)
-        self._gimbal_order.append(t)
-        self._note_gimbal_time(t)
-        while len(self._gimbal_order) > self._max:
-            self._gimbal.pop(self._gimbal_order.popleft(), None)
+        gb.add(t, _Gimbal((q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm), w))
         self._release()
 
     def advance(self, now_ns: int) -> None:
         """Simulated time from ``/clock`` (clock jumps back are flagged and counted)."""
         now = int(now_ns)
-        if self._now_ns is not None and self._now_ns - now > self._jump_ns:
-            self._flag(STATUS_CLOCK_JUMP)
+        e = self._epoch
+        if e.now_ns is not None and e.now_ns - now > self._jump_ns:
+            self._events |= STATUS_CLOCK_JUMP
             self.counters.clock_jumps += 1
-            self._now_ns = now
+            e.now_ns = now
         else:
-            self._now_ns = now if self._now_ns is None else max(self._now_ns, now)
+            e.now_ns = now if e.now_ns is None else max(e.now_ns, now)
         self._release()
 
     def flush(self) -> None:
@@ -261,8 +355,8 @@ class StreamSync:
         return out
 
     def take_events(self) -> int:
-        """``STATUS_*`` flags seen since the last call (and reset them)."""
-        ev, self.events = self.events, 0
+        """``STATUS_*`` flags of the events seen since the last call (and reset them)."""
+        ev, self._events = self._events, 0
         return ev
 
     @property
@@ -273,57 +367,42 @@ class StreamSync:
     @property
     def now_ns(self) -> int | None:
         """Newest ``/clock`` time seen (None before the first)."""
-        return self._now_ns
+        return self._epoch.now_ns
 
     @property
     def period_ns(self) -> int | None:
         """Nominal IMU period: the shortest stamp step seen so far (None before two)."""
-        return self._period_ns
+        return self._epoch.period_ns
 
     @property
     def newest_released_ns(self) -> int:
         """Stamp of the newest released (consumed) IMU sample."""
-        return self._last_t
+        return self._epoch.last_t
 
     # -- internals --------------------------------------------------------------------
-    def _flag(self, bit: int) -> None:
-        self.events |= bit
-
-    def _note_gimbal_time(self, t: int) -> None:
-        self._newest_gimbal = t if self._newest_gimbal is None else max(self._newest_gimbal, t)
-
-    def _horizon(self) -> int | None:
-        """Newest stamp received on either stream: the time the wait is measured in.
-
-        ``/clock`` is not used: it leads the samples it releases by a whole clock step.
-        """
-        times = [x for x in (self._newest_imu, self._newest_gimbal) if x is not None]
-        return max(times) if times else None
-
     def _release(self) -> None:
-        horizon = self._horizon()
-        while self._pending:
-            s = self._pending[0]
-            g = self._gimbal.get(s.t_ns)
+        gb, pending = self._gimbal, self._pending
+        # the wait is measured in the newest stamp received on either stream (not in
+        # /clock: it leads the samples it releases by a whole clock step)
+        a, b = self._epoch.newest_imu, gb.newest
+        horizon = b if a is None else (a if b is None else max(a, b))
+        while pending:
+            s = pending[0]
+            g = gb.samples.get(s.t_ns)
             if g is not None:
-                self._emit(self._pending.popleft(), g)
+                self._emit(pending.popleft(), g)
                 continue
-            late = self._newest_gimbal is not None and self._newest_gimbal > s.t_ns
+            late = gb.newest is not None and gb.newest > s.t_ns
             expired = horizon is not None and horizon - s.t_ns > self._timeout_ns
-            if late or expired or len(self._pending) > self._max:
-                self._emit(self._pending.popleft(), None)
+            if late or expired or len(pending) > self._max:
+                self._emit(pending.popleft(), None)
                 continue
             break
 
     def _gimbal_for(self, t: int) -> NDArray:
         """Interpolated or predicted gimbal attitude for an unpaired stamp."""
-        before = self._last_g
-        after = None
-        for tg in self._gimbal_order:
-            if tg > t and tg in self._gimbal:
-                after = (tg, self._gimbal[tg])
-                break
-        t0, g0 = before
+        t0, g0 = self._last_g
+        after = self._gimbal.after(t)
         if after is not None and t0 < t:
             t1, g1 = after
             return slerp(np.array(g0.q), np.array(g1.q), np.array((t - t0) / (t1 - t0)))
@@ -339,28 +418,20 @@ class StreamSync:
         else:
             q = g.q
             g_used = g
-        if g is not None:
             self._last_g = (s.t_ns, g)
         self.counters.imu_samples += 1
-        if s.restart:
-            # the new start: its interval lies before it, so it only sets time and gimbal
-            self._close_open()
-            self._open = _Open(True, np.array(q, dtype=float))
-            self._open.t.append(s.t_ns)
-            self._last_g = (s.t_ns, g_used)
-            self._carry_next = STATUS_CLOCK_JUMP
-            self._evict(s.t_ns)
+        e = self._epoch
+        if e.restart:
+            self._restart_at(s, q, g_used)
             return
-        status |= self._carry_next
-        self._carry_next = 0
-        dt = s.t_ns - self._last_t
+        dt = s.t_ns - e.last_t
         bridged = bool(status & STATUS_NONFINITE)
-        if self._period_ns is not None and not bridged \
-                and dt > self.config.gap_threshold_periods * self._period_ns:
+        if e.period_ns is not None and not bridged \
+                and dt > self.config.gap_threshold_periods * e.period_ns:
             status |= STATUS_IMU_GAP
             self.counters.gaps += 1
         if not bridged:
-            self._period_ns = dt if self._period_ns is None else min(self._period_ns, dt)
+            e.period_ns = dt if e.period_ns is None else min(e.period_ns, dt)
         dt_s = dt / NS
         o = self._open
         o.t.append(s.t_ns)
@@ -368,15 +439,23 @@ class StreamSync:
         o.dv.append(tuple(x * dt_s for x in s.accel))
         o.q.append(q)
         o.status.append(status)
-        self._last_t = s.t_ns
-        self._evict(s.t_ns)
+        e.last_t = s.t_ns
+        self._gimbal.evict(s.t_ns)
 
-    def _evict(self, t: int) -> None:
-        """Gimbal samples at or before a released stamp are no longer needed (unless
-        they belong to a restarted gimbal stream waiting for the IMU's restart)."""
-        while not self._gimbal_new_epoch and self._gimbal_order \
-                and self._gimbal_order[0] <= t:
-            self._gimbal.pop(self._gimbal_order.popleft(), None)
+    def _restart_at(self, s: _Imu, q: tuple | NDArray, g_used: _Gimbal) -> None:
+        """The restart sample, released: it opens a reset segment at its stamp (its
+        interval lies before it, so it only sets time and gimbal) and hands its own
+        flags on to the next sample released."""
+        self._epoch.restart = False
+        self._close_open()
+        self._open = _Open(True, np.array(q, dtype=float))
+        self._open.t.append(s.t_ns)
+        self._last_g = (s.t_ns, g_used)
+        if self._pending:
+            self._pending[0].status |= s.status
+        else:
+            self._epoch.carry |= s.status
+        self._gimbal.evict(s.t_ns)
 
     def _close_open(self) -> None:
         o = self._open
@@ -389,47 +468,62 @@ class StreamSync:
                 rot_vehicle_imu=np.array(o.q, dtype=float).reshape(n, 4),
                 status=np.array(o.status, dtype=np.int64)))
         self._open = _Open(False, np.array(self._last_g[1].q))
-        self._open.t.append(self._last_t)
+        self._open.t.append(self._epoch.last_t)
 
     def _clock_jump(self, t: int, w: tuple, a: tuple) -> None:
-        """A jump back: release what waits, then restart at the new sample's stamp.
+        """A jump back: release what waits, then begin a new epoch at the new sample's
+        stamp.
 
         The new sample waits for its gimbal partner like any other; released, it
         opens a reset segment.
         """
-        self._flag(STATUS_CLOCK_JUMP)
+        self._events |= STATUS_CLOCK_JUMP
         # one restart, one count: when /clock has already jumped back into the new epoch
         # (it lags the old samples by more than clock_jump_s), advance() counted it
-        clock_jumped = self._now_ns is not None and self._newest_imu is not None \
-            and self._newest_imu - self._now_ns > self._jump_ns
+        e = self._epoch
+        clock_jumped = e.now_ns is not None and e.newest_imu is not None \
+            and e.newest_imu - e.now_ns > self._jump_ns
         if not clock_jumped:
             self.counters.clock_jumps += 1
         self.flush()
         self._close_open()
-        if not self._gimbal_new_epoch:
-            # the buffer holds the old epoch's gimbal samples: none may pair any more
-            self._gimbal.clear()
-            self._gimbal_order.clear()
-            self._newest_gimbal = None
-        self._gimbal_new_epoch = False
-        self._newest_imu = t
-        self._now_ns = None                        # the old epoch's /clock would expire all
-        self._last_t = t
-        self._period_ns = None
-        self._carry = 0
-        self._pending.append(_Imu(t, w, a, STATUS_CLOCK_JUMP, restart=True))
+        # the old epoch's gimbal samples may pair no more (unless they are the new one's)
+        self._gimbal.restart()
+        # the old epoch's /clock would expire all: the new one starts without
+        self._epoch = _Epoch(last_t=t, newest_imu=t, restart=True)
+        self._pending.append(_Imu(t, w, a, STATUS_CLOCK_JUMP))
         self._release()
 
 
-class TruthBuffer:
+class TruthState(enum.Enum):
+    """What :meth:`TruthBuffer.find` knows of the truth at a stamp."""
+
+    FOUND = "found"       #: the truth is there (exact or interpolated)
+    WAIT = "wait"         #: not there yet, and it may still come
+    MISSING = "missing"   #: not there, and the newest time seen is past the timeout
+
+
+@dataclass(frozen=True)
+class TruthLookup:
+    """The result of :meth:`TruthBuffer.find`: a state, and the truth when FOUND."""
+
+    state: TruthState
+    sample: TruthSample | None = None
+
+
+_WAIT = TruthLookup(TruthState.WAIT)
+_MISSING = TruthLookup(TruthState.MISSING)
+
+
+class TruthBuffer(_Restartable):
     """Truth (``/rins/truth/fix`` + ``/rins/truth/odom``) for the INS output stamps.
 
     Truth for a stamp is the fix and odometry of that exact stamp; when one of them
     has no sample there but samples on both sides (a different truth rate), it is
     interpolated linearly (position, velocity) and by slerp (attitude): the moored
-    vehicle's truth is constant, so this is exact for it. :meth:`lookup` says *wait*
-    (None) while the truth may still come, and *missing* (``False``) once the newest
-    time seen is more than ``ins.sync_timeout_s`` past the stamp.
+    vehicle's truth is constant, so this is exact for it. :meth:`find` says WAIT while
+    the truth may still come, and MISSING once the newest time seen is more than
+    ``ins.sync_timeout_s`` past the stamp.
 
     Parameters
     ----------
@@ -439,22 +533,15 @@ class TruthBuffer:
     """
 
     def __init__(self, config: InsConfig):
-        self._timeout_ns = int(round(config.sync_timeout_s * NS))
+        super().__init__(_ns(config.clock_jump_s))
+        self._timeout_ns = _ns(config.sync_timeout_s)
         self._max = int(config.sync_buffer_samples)
         self._fix: dict[int, tuple[float, float, float]] = {}
         self._odom: dict[int, tuple[NDArray, NDArray]] = {}
-        self._newest: int | None = None
-        self._restarted = False   # the truth streams jumped back before restart() was called
-        self._jump_ns = int(round(config.clock_jump_s * NS))
 
-    def restart(self) -> None:
-        """A clock jump back (navigation restarts): forget the old epoch's truth, unless
-        the truth streams have already restarted (their new samples are kept)."""
-        if not self._restarted:
-            self._fix.clear()
-            self._odom.clear()
-            self._newest = None
-        self._restarted = False
+    def _clear(self) -> None:
+        self._fix.clear()
+        self._odom.clear()
 
     def add_fix(self, t_ns: int, lat_rad: float, lon_rad: float, height_m: float) -> None:
         """Truth position at ``t_ns`` [rad, rad, m]."""
@@ -467,19 +554,17 @@ class TruthBuffer:
 
     def advance(self, now_ns: int) -> None:
         """Simulated time (``/clock``, newest IMU stamp): bounds the wait."""
-        self._newest = int(now_ns) if self._newest is None else max(self._newest, int(now_ns))
+        self.note(int(now_ns))
 
     def _put(self, d: dict, t: int, v) -> None:
         if not all(np.all(np.isfinite(x)) for x in v):
             return
-        if self._newest is not None and self._newest - t > self._jump_ns:
+        if self.jumped_back(t):
             # a replay restarted: the old epoch's truth would shadow the new one
-            self._fix.clear()
-            self._odom.clear()
-            self._newest = None
-            self._restarted = True
+            self.forget()
+            self.ahead = True
         d[t] = v
-        self.advance(t)
+        self.note(t)
         while len(d) > self._max:
             d.pop(min(d))
 
@@ -494,23 +579,23 @@ class TruthBuffer:
         a, b = max(lo), min(hi)
         return d[a], d[b], (t - a) / (b - a)
 
-    def lookup(self, t_ns: int):
-        """``TruthSample`` for ``t_ns``; None to wait; False when it is missing."""
-        from .outputs import TruthSample
+    def find(self, t_ns: int) -> TruthLookup:
+        """The truth at ``t_ns``: FOUND with its :class:`TruthSample`, WAIT or MISSING."""
         t = int(t_ns)
         fa, fb, ff = self._at(self._fix, t)
         oa, ob, fo = self._at(self._odom, t)
         if fa is None or oa is None:
-            if self._newest is not None and self._newest - t > self._timeout_ns:
-                return False
-            return None
+            if self.newest is not None and self.newest - t > self._timeout_ns:
+                return _MISSING
+            return _WAIT
         pos = fa if fb is None else tuple(x + ff * (y - x) for x, y in zip(fa, fb))
         if ob is None:
             q, v = oa
         else:
             q = slerp(oa[0], ob[0], np.array(fo))
             v = oa[1] + fo * (ob[1] - oa[1])
-        return TruthSample(pos[0], pos[1], pos[2], vel_n=v, rot_n_vehicle=q)
+        return TruthLookup(TruthState.FOUND,
+                           TruthSample(pos[0], pos[1], pos[2], vel_n=v, rot_n_vehicle=q))
 
     def prune(self, before_ns: int) -> None:
         """Forget truth older than the last sample before ``before_ns`` (kept for brackets)."""
@@ -520,4 +605,4 @@ class TruthBuffer:
                 del d[k]
 
 
-__all__ = ["StreamSync", "Segment", "TruthBuffer"]
+__all__ = ["StreamSync", "Segment", "TruthBuffer", "TruthLookup", "TruthState"]

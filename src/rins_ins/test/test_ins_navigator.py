@@ -13,6 +13,7 @@ from rins_common.rotation import (
     quat_mul,
     quat_rotate,
     quat_to_rotvec,
+    slerp,
 )
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
@@ -20,7 +21,6 @@ from rins_ins.config import InsConfig
 from rins_ins.navigator import (
     Navigator,
     gimbal_interval,
-    slerp,
     unrotate_increments,
     vehicle_attitude,
 )

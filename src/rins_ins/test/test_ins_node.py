@@ -20,11 +20,13 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix
+from std_msgs.msg import String
 
 from rins_common import topics
 from rins_common.errors import UserError
-from rins_common.ros_params import CLOCK_QOS
+from rins_common.ros_params import CLOCK_QOS, LATCHED_QOS
 from rins_common.site import Site
+from rins_common.testing import header_stamp_ns, spin_until
 from rins_common.timing import sample_times_ns
 from rins_common.units import DEG, DEG_H, NS
 from rins_ins import outputs
@@ -34,7 +36,6 @@ from rins_ins.node import ACK_QOS, SAMPLE_QOS, InsNode
 from rins_kinematics.schedule import yuan16
 from rins_kinematics.truth import Truth, earth_rate_vehicle
 from rins_msgs.msg import FlowAck, GimbalState, NavError
-from rins_tools.testing import ros_context, ros_domain, spin_until, stamp_ns  # noqa: F401  (fixture)
 
 pytestmark = pytest.mark.ros
 
@@ -121,9 +122,13 @@ def make_stream(n: int, gyro_bias_x_deg_h: float = 0.0):
     return t, dth / dt, dv / dt, SCHED.state(t[1:])
 
 
-def run_node(ctx, seconds: int, feed_kwargs=None, truth=True, params=(), poke=False):
-    node = InsNode(context=ctx, parameter_overrides=list(params))
+def run_node(ctx, seconds: int, feed_kwargs=None, truth=True, params=(), poke=False,
+             node_kwargs=None, scenario=None):
+    node = InsNode(context=ctx, parameter_overrides=list(params), **(node_kwargs or {}))
     probe = Probe(ctx)
+    if scenario is not None:    # latched, as the orchestrator publishes it
+        probe.node.create_publisher(String, topics.SCENARIO, LATCHED_QOS).publish(
+            String(data=scenario))
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     ex.add_node(probe.node)
@@ -142,6 +147,8 @@ def run_node(ctx, seconds: int, feed_kwargs=None, truth=True, params=(), poke=Fa
         # ready acks count the subscriptions matched on every output (here: the probe)
         ready = [a for a in probe.got["ack"] if a.stamp_ns == -1][-1]
         assert ready.count == 1
+        if scenario is not None:
+            assert spin_until(ex, lambda: node.covariance_source is not None)
         probe.publish_clock(0)
         per_s = int(RATE_HZ)
         for sec in range(1, seconds + 1):
@@ -181,7 +188,7 @@ def test_node_navigates_publishes_and_acknowledges(ctx):
     got, (t, w, f, g) = run_node(ctx, seconds)
     # outputs at 1 Hz, stamped t_j = j s
     for key in ("fix", "odom", "imu", "error"):
-        assert_array_equal([stamp_ns(m) for m in got[key]], np.arange(1, seconds + 1) * NS)
+        assert_array_equal([header_stamp_ns(m) for m in got[key]], np.arange(1, seconds + 1) * NS)
     # the same numbers as the batch path (Navigator on the wire increments)
     nav = Navigator(SITE, InsConfig())
     dt = np.diff(t)[:, None] / NS
@@ -257,3 +264,23 @@ def test_main_exits_2_with_one_line_on_a_bad_parameter(ros_domain):
     assert "Traceback" not in p.stderr
     lines = [ln for ln in (p.stderr + p.stdout).splitlines() if "nav_frame" in ln]
     assert len(lines) == 1 and "block, vehicle" in lines[0]
+
+
+def test_fix_covariance_comes_from_the_injected_model(ctx):
+    """The node calls its covariance model once with the latched /rins/scenario and its
+    own configuration, and fills every fix from the source it returns."""
+    calls = []
+    cov = np.array([[4.0, 0.5, 0.0], [0.5, 9.0, 0.0], [0.0, 0.0, 0.0]])
+
+    def model(scenario_yaml, config):
+        calls.append((scenario_yaml, config))
+        return lambda t_ns: (cov * (t_ns / NS), outputs.COVARIANCE_TYPE_APPROXIMATED)
+
+    text = "imu: {gyro: {arw_deg_rth: 0.001}}\n"
+    got, _ = run_node(ctx, 3, node_kwargs={"covariance_model": model}, scenario=text)
+    assert len(calls) == 1 and calls[0][0] == text and calls[0][1] == InsConfig()
+    fixes = got["fix"]
+    assert [m.position_covariance_type for m in fixes] == \
+        [NavSatFix.COVARIANCE_TYPE_APPROXIMATED] * 3
+    assert_allclose([m.position_covariance for m in fixes],
+                    [cov.reshape(9) * j for j in (1, 2, 3)], rtol=1e-15)

@@ -18,7 +18,7 @@ from rins_ins.outputs import (
     STATUS_IMU_GAP,
     STATUS_NONFINITE,
 )
-from rins_ins.sync import StreamSync, TruthBuffer
+from rins_ins.sync import StreamSync, TruthBuffer, TruthState
 from rins_kinematics.schedule import yuan16
 from rins_kinematics.truth import Truth
 
@@ -273,16 +273,32 @@ def test_truth_exact_interpolated_waiting_and_missing():
     q = np.array([0.0, 0.0, 0.0, 1.0])
     tb.add_fix(10**9, 0.6, 2.2, 5.0)
     tb.add_odom(10**9, q, [0.0, 0.0, 0.0])
-    r = tb.lookup(10**9)
+    r = tb.find(10**9).sample
     assert (r.lat_rad, r.lon_rad, r.height_m) == (0.6, 2.2, 5.0)
-    assert tb.lookup(1_500_000_000) is None            # may still come
+    assert tb.find(1_500_000_000).state is TruthState.WAIT          # may still come
     tb.add_fix(2 * 10**9, 0.8, 2.2, 5.0)
     tb.add_odom(2 * 10**9, q, [1.0, 0.0, 0.0])
-    r = tb.lookup(1_500_000_000)                       # another truth rate: bracketed
+    r = tb.find(1_500_000_000).sample                               # another truth rate: bracketed
     assert_allclose([r.lat_rad, r.vel_n[0]], [0.7, 0.5])
-    assert tb.lookup(2_100_000_000) is None
+    assert tb.find(2_100_000_000).state is TruthState.WAIT
     tb.advance(2_310_000_000)                          # newer stamps seen: it is missing
-    assert tb.lookup(2_100_000_000) is False
+    assert tb.find(2_100_000_000).state is TruthState.MISSING
     tb.add_fix(3 * 10**9, np.nan, 2.2, 5.0)            # non-finite truth is ignored
     tb.prune(2_100_000_000)
-    assert tb.lookup(10**9) is None or tb.lookup(10**9) is False
+    assert tb.find(10**9).state is not TruthState.FOUND
+
+
+def test_truth_find_is_typed_found_wait_or_missing():
+    tb = TruthBuffer(InsConfig(sync_timeout_s=0.2))
+    q = np.array([0.0, 0.0, 0.0, 1.0])
+    for t, lat in ((10**9, 0.6), (2 * 10**9, 0.8)):
+        tb.add_fix(t, lat, 2.2, 5.0)
+        tb.add_odom(t, q, [0.0, 0.0, 0.0])
+    r = tb.find(1_500_000_000)
+    assert r.state is TruthState.FOUND and r.sample.lat_rad == pytest.approx(0.7)
+    w = tb.find(2_100_000_000)
+    assert w.state is TruthState.WAIT and w.sample is None
+    tb.advance(2_310_000_000)
+    m = tb.find(2_100_000_000)
+    assert m.state is TruthState.MISSING and m.sample is None
+    assert tb.find(10**9).sample.lat_rad == 0.6

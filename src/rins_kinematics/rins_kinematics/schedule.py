@@ -34,9 +34,8 @@ the cosine/sine patterns of eqs. (5)-(13).
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -45,8 +44,11 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common.errors import UserError
+from rins_common.options import ament_prefixes
 from rins_common.rotation import IDENTITY, quat_conj, quat_from_axis_angle, quat_mul, quat_rotate
+from rins_common.topics import JOINT_INNER, JOINT_OUTER
 from rins_common.units import DEG, NS
+from rins_common.yamlio import load_strict
 
 PHASE_STOP: int = 0
 PHASE_TURN: int = 1
@@ -64,11 +66,17 @@ AXES: dict[str, NDArray] = {
 #: signed vehicle axis of each turn; steps 9-16 repeat 1-8's attitudes reversed.
 YUAN16_AXES: tuple[str, ...] = ("+U", "+E", "-U", "-E", "-E", "-U", "+E", "+U",
                                 "-U", "-E", "+U", "+E", "+E", "+U", "-E", "-U")
+#: Each of its steps (Kim et al. 2018): a 30 s stop, then 180 deg at 12 deg/s. Also the
+#: defaults of :class:`Step`.
+YUAN16_ANGLE_DEG: float = 180.0
+YUAN16_RATE_DEG_S: float = 12.0
+YUAN16_STOP_S: float = 30.0
 
 OUTER: int = 0
 INNER: int = 1
-#: Joint names by index (``OUTER``, ``INNER``), as in sensor_msgs/JointState.
-JOINT_NAMES: tuple[str, str] = ("rins_outer", "rins_inner")
+#: Joint names by index (``OUTER``, ``INNER``), as in sensor_msgs/JointState (the names
+#: are :mod:`rins_common.topics`').
+JOINT_NAMES: tuple[str, str] = (JOINT_OUTER, JOINT_INNER)
 
 #: Keys of a step mapping (schedule YAML): required ones, then optional ones.
 STEP_KEYS_REQUIRED: tuple[str, ...] = ("axis", "angle_deg", "rate_deg_s", "stop_s")
@@ -103,9 +111,9 @@ class Step:
     """
 
     axis: str
-    angle_deg: float = 180.0
-    rate_deg_s: float = 12.0
-    stop_s: float = 30.0
+    angle_deg: float = YUAN16_ANGLE_DEG
+    rate_deg_s: float = YUAN16_RATE_DEG_S
+    stop_s: float = YUAN16_STOP_S
     accel_deg_s2: float | None = None
     label: str = ""
 
@@ -465,62 +473,48 @@ def _validate_step(s: Step | Mapping[str, Any], where: str, i: int) -> Step:
 
 
 def _compile(steps: Sequence[Step], where: str):
-    """Pieces of one cycle, its period, and the attitude/joints at the cycle's end."""
-    rows: list[tuple] = []
+    """Pieces of one cycle, its period, and the attitude/joints at the cycle's end.
+
+    Each piece is a mapping keyed by the :class:`Pieces` field names (:func:`_pieces`
+    turns the rows into its columns by the same names).
+    """
+    rows: list[dict[str, Any]] = []
     q = IDENTITY.copy()
     joints = np.zeros(2)
     t = 0
-    z = np.array([0.0, 0.0, 1.0])
     if not steps:
-        rows.append((0, 0, 0, PHASE_STOP, 0, z, z, q, 0.0, 0.0, 0.0, INNER, 1.0, joints.copy()))
+        rows.append(dict(start_ns=0, end_ns=0, step=0, phase=PHASE_STOP, step_start_ns=0,
+                         axis_v=AXES["z"], axis_i=AXES["z"], q_turn0=q, theta0=0.0,
+                         rate0=0.0, accel=0.0, joint=INNER, joint_sign=1.0,
+                         joints0=joints.copy()))
     for i, s in enumerate(steps):
-        number = i + 1
         axis = _parse_axis(s.axis, f"{where}: steps[{i}].axis")
         if s.angle_deg < 0:  # a negative angle reverses the sense of the axis
             axis = -axis
-        step_start = t
-        stop_ns = _ns(s.stop_s)
-        # which joint realises a turn about this vehicle axis?
-        inner_axis_v = quat_rotate(q, z)
-        if abs(abs(axis[0]) - 1.0) < 1e-12:
-            joint, sign = OUTER, float(np.sign(axis[0]))
-        elif abs(abs(float(inner_axis_v @ axis)) - 1.0) < 1e-9:
-            joint, sign = INNER, float(np.sign(inner_axis_v @ axis))
-        else:
-            raise UserError(
-                f"{where}: steps[{i}].axis: {s.axis!r} cannot be realised by the gimbal at "
-                f"that point: a turn about it needs the inner (yaw) axis along it, but the "
-                f"inner axis is along {np.round(inner_axis_v, 6).tolist()} in the vehicle "
-                "frame; allowed: a turn about vehicle x (E) or about the current inner axis")
+        joint, sign = _joint_for(axis, q, s, f"{where}: steps[{i}].axis")
         axis_i = quat_rotate(quat_conj(q), axis)
-        axis_i = np.where(np.abs(axis_i) < 1e-15, 0.0, axis_i)
+        # what every piece of the step shares: the turn that follows its stop
+        step = dict(step=i + 1, step_start_ns=t, axis_v=axis,
+                    axis_i=np.where(np.abs(axis_i) < 1e-15, 0.0, axis_i), q_turn0=q.copy(),
+                    joint=joint, joint_sign=sign, joints0=joints.copy())
+        stop_ns = _ns(s.stop_s)
         if stop_ns > 0:
-            rows.append((step_start, step_start + stop_ns, number, PHASE_STOP, step_start,
-                         axis, axis_i, q.copy(), 0.0, 0.0, 0.0, joint, sign, joints.copy()))
-        t = step_start + stop_ns
+            rows.append(dict(step, start_ns=t, end_ns=t + stop_ns, phase=PHASE_STOP,
+                             theta0=0.0, rate0=0.0, accel=0.0))
+        t += stop_ns
         angle = abs(s.angle_deg) * DEG
         accel = None if s.accel_deg_s2 is None else s.accel_deg_s2 * DEG
-        dur, subs = _turn_profile(angle, s.rate_deg_s * DEG, accel)
+        _, subs = _turn_profile(angle, s.rate_deg_s * DEG, accel)
         theta = 0.0
         for sub_ns, r0, a in subs:
-            rows.append((t, t + sub_ns, number, PHASE_TURN, step_start, axis, axis_i, q.copy(),
-                         theta, r0, a, joint, sign, joints.copy()))
+            rows.append(dict(step, start_ns=t, end_ns=t + sub_ns, phase=PHASE_TURN,
+                             theta0=theta, rate0=r0, accel=a))
             tau = sub_ns / NS
             theta = theta + r0 * tau + 0.5 * a * tau * tau
             t += sub_ns
         # land exactly on the commanded angle (no accumulation of rounding over cycles)
         q = _snap(quat_mul(quat_from_axis_angle(axis, angle), q))
         joints[joint] += sign * angle
-    cycle_ns = t
-    cols = list(zip(*rows))
-    pieces = Pieces(
-        start_ns=np.array(cols[0], dtype=np.int64), end_ns=np.array(cols[1], dtype=np.int64),
-        step=np.array(cols[2], dtype=np.int64), phase=np.array(cols[3], dtype=np.int64),
-        step_start_ns=np.array(cols[4], dtype=np.int64), axis_v=np.array(cols[5]),
-        axis_i=np.array(cols[6]), q_turn0=np.array(cols[7]),
-        theta0=np.array(cols[8], dtype=float), rate0=np.array(cols[9], dtype=float),
-        accel=np.array(cols[10], dtype=float), joint=np.array(cols[11], dtype=np.int64),
-        joint_sign=np.array(cols[12], dtype=float), joints0=np.array(cols[13]))
     if steps and np.max(np.abs(q - IDENTITY)) > 1e-12:
         # a schedule that does not return to its start attitude would not be periodic:
         # the pieces of the next cycle would start from the wrong attitude.
@@ -528,7 +522,37 @@ def _compile(steps: Sequence[Step], where: str):
             f"{where}: steps: the steps must bring the IMU block back to its start "
             f"attitude at the end of the cycle; they end at outer={joints[0] / DEG:g} deg, "
             f"inner={joints[1] / DEG:g} deg (allowed: each joint a multiple of 360 deg)")
-    return pieces, cycle_ns, q, joints
+    return _pieces(rows), t, q, joints
+
+
+#: dtype of each :class:`Pieces` column that is not float.
+_PIECE_INT = ("start_ns", "end_ns", "step", "phase", "step_start_ns", "joint")
+
+
+def _pieces(rows: Sequence[Mapping[str, Any]]) -> Pieces:
+    """The :class:`Pieces` of rows keyed by its field names (every row has every field)."""
+    names = [f.name for f in fields(Pieces)]
+    for r in rows:
+        if set(r) != set(names):
+            raise ValueError(f"a piece row needs exactly the fields {names}; got {sorted(r)}")
+    return Pieces(**{name: np.array([r[name] for r in rows],
+                                    dtype=np.int64 if name in _PIECE_INT else float)
+                     for name in names})
+
+
+def _joint_for(axis: NDArray, q: NDArray, s: Step, where: str) -> tuple[int, float]:
+    """The joint that realises a turn about vehicle ``axis`` with the gimbal at ``q``, and
+    the sign of its angle per turn angle."""
+    inner_axis_v = quat_rotate(q, AXES["z"])
+    if abs(abs(axis[0]) - 1.0) < 1e-12:
+        return OUTER, float(np.sign(axis[0]))
+    if abs(abs(float(inner_axis_v @ axis)) - 1.0) < 1e-9:
+        return INNER, float(np.sign(inner_axis_v @ axis))
+    raise UserError(
+        f"{where}: {s.axis!r} cannot be realised by the gimbal at that point: a turn about "
+        f"it needs the inner (yaw) axis along it, but the inner axis is along "
+        f"{np.round(inner_axis_v, 6).tolist()} in the vehicle frame; allowed: a turn about "
+        "vehicle x (E) or about the current inner axis")
 
 
 def _snap(q: NDArray) -> NDArray:
@@ -549,7 +573,7 @@ def _first_nonzero_negative(q: NDArray) -> bool:
     return bool(nz.size and nz[0] < 0)
 
 
-def yuan16(rate_deg_s: float = 12.0, stop_s: float = 30.0,
+def yuan16(rate_deg_s: float = YUAN16_RATE_DEG_S, stop_s: float = YUAN16_STOP_S,
            accel_deg_s2: float | None = None) -> Schedule:
     """The 16-step sequence (Yuan et al. 2012; Kim et al. 2018 Fig. 1, Table 1).
 
@@ -558,7 +582,7 @@ def yuan16(rate_deg_s: float = 12.0, stop_s: float = 30.0,
     k (1..16) runs over ``[45 k - 15, 45 k]`` s of each 720 s cycle.
     """
     return Schedule.from_steps("yuan16", [
-        Step(axis=a, angle_deg=180.0, rate_deg_s=rate_deg_s, stop_s=stop_s,
+        Step(axis=a, angle_deg=YUAN16_ANGLE_DEG, rate_deg_s=rate_deg_s, stop_s=stop_s,
              accel_deg_s2=accel_deg_s2, label=str(i + 1)) for i, a in enumerate(YUAN16_AXES)],
         where="turntable.sequence yuan16")
 
@@ -576,7 +600,7 @@ BUILTIN: dict[str, str] = {
 }
 
 
-def builtin(name: str, rate_deg_s: float = 12.0, stop_s: float = 30.0,
+def builtin(name: str, rate_deg_s: float = YUAN16_RATE_DEG_S, stop_s: float = YUAN16_STOP_S,
             accel_deg_s2: float | None = None) -> Schedule:
     """A built-in schedule by name (see :data:`BUILTIN`).
 
@@ -604,10 +628,7 @@ def loads(text: str, where: str = "schedule", name: str = "custom") -> Schedule:
 
     ``where`` names the source in error messages (``{where}: steps[1].rate_deg_s: ...``).
     """
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise UserError(f"{where}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    data = load_strict(text, where)
     if not isinstance(data, Mapping) or "steps" not in data:
         raise UserError(f"{where}: steps: missing; expected a mapping with 'steps' (a list of "
                         "steps) and optionally 'name' and 'description'")
@@ -626,14 +647,17 @@ def loads(text: str, where: str = "schedule", name: str = "custom") -> Schedule:
                                description=desc)
 
 
-def schedule_dirs() -> list[Path]:
+def schedule_dirs(prefixes: Sequence[str | Path] | None = None) -> list[Path]:
     """Directories searched for a schedule given by bare file name, in order.
 
-    ``share/rins_kinematics/config`` under every ``$AMENT_PREFIX_PATH`` prefix (the colcon
-    install), then this package's source ``config/`` directory.
+    ``share/rins_kinematics/config`` under every install prefix (the colcon install), then
+    this package's source ``config/`` directory. ``prefixes``: the install prefixes
+    (``RuntimeOptions.ament_prefixes``); None: this process's ``$AMENT_PREFIX_PATH``,
+    through :func:`rins_common.options.ament_prefixes` (the one reader of the environment).
     """
-    dirs = [Path(prefix) / "share" / "rins_kinematics" / "config"
-            for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if prefix]
+    if prefixes is None:
+        prefixes = ament_prefixes()
+    dirs = [Path(prefix) / "share" / "rins_kinematics" / "config" for prefix in prefixes]
     dirs.append(Path(__file__).resolve().parents[1] / "config")
     return dirs
 
@@ -688,6 +712,7 @@ def examples() -> dict[str, str]:
 
 
 __all__ = ["Step", "Schedule", "GimbalSample", "Pieces", "yuan16", "none", "builtin", "load",
-           "loads", "BUILTIN", "YUAN16_AXES", "PHASE_STOP", "PHASE_TURN", "OUTER", "INNER",
+           "loads", "BUILTIN", "YUAN16_AXES", "YUAN16_ANGLE_DEG", "YUAN16_RATE_DEG_S",
+           "YUAN16_STOP_S", "PHASE_STOP", "PHASE_TURN", "OUTER", "INNER",
            "JOINT_NAMES", "STEP_KEYS_REQUIRED", "STEP_KEYS_OPTIONAL", "SCHEDULE_KEYS",
            "examples", "find_schedule_file", "schedule_dirs"]

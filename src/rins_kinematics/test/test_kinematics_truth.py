@@ -13,8 +13,8 @@ from scipy import integrate
 from rins_common import earth
 from rins_common.rotation import quat_conj, quat_rotate, quat_to_dcm
 from rins_common.site import Site
+from rins_common.timing import sample_times_ns
 from rins_common.units import DEG, NS
-from rins_imu_sim.timing import sample_times_ns
 from rins_kinematics.schedule import PHASE_TURN, none, yuan16
 from rins_kinematics.truth import Truth, rot_n_imu, truth_increments, truth_state
 

@@ -174,7 +174,7 @@ def _first_field_is_stamp(msgtype: str) -> bool:
 
 @cache
 def has_stamp(msgtype: str) -> bool:
-    """Whether :func:`stamp_ns` applies to messages of ``msgtype``."""
+    """Whether :func:`cdr_stamp_ns` applies to messages of ``msgtype``."""
     try:
         return _first_field_is_stamp(msgtype)
     except KeyError:
@@ -185,7 +185,7 @@ _LE = struct.Struct("<iI")
 _BE = struct.Struct(">iI")
 
 
-def stamp_ns(data: bytes | memoryview) -> int:
+def cdr_stamp_ns(data: bytes | memoryview) -> int:
     """Stamp [ns] of a CDR-serialized message whose first field is a Time
     (``std_msgs/Header`` or ``builtin_interfaces/Time``): sec (int32) and nanosec
     (uint32) right after the 4-byte encapsulation header."""
@@ -482,58 +482,68 @@ def recover(path: str | Path) -> dict[str, int]:
     dict
         Messages recovered per topic.
     """
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader  # noqa: F401  (ensures the mcap package is there)
-    from mcap.records import Channel, Chunk, Message, Schema
-    from mcap.stream_reader import StreamReader
-
     p = Path(path)
     files = sorted(p.glob("*.mcap"))
     if not files:
         raise UserError(f"bag {str(p)!r} has no .mcap file to recover")
-    src = files[0]
     tmp = p.with_name(p.name + ".recovering")
     if tmp.exists():
         raise UserError(f"cannot recover {str(p)!r}: {str(tmp)!r} is in the way")
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    counts: dict[str, int] = {}
     writer = BagWriter(tmp)
     try:
-        with src.open("rb") as f:
-            reader = StreamReader(f, skip_magic=False, emit_chunks=False)
-            try:
-                for rec in reader.records:
-                    if isinstance(rec, Schema):
-                        schemas[rec.id] = rec
-                    elif isinstance(rec, Channel):
-                        channels[rec.id] = rec
-                        _add_recovered_topic(writer, rec, schemas)
-                    elif isinstance(rec, Message):
-                        ch = channels.get(rec.channel_id)
-                        if ch is None:
-                            continue
-                        writer.write_raw(ch.topic, rec.log_time, rec.data)
-                        counts[ch.topic] = counts.get(ch.topic, 0) + 1
-                    elif isinstance(rec, Chunk):  # emit_chunks=False expands them
-                        pass
-            except (McapError, EOFError, ValueError, struct.error, OSError):
-                pass  # the cut-off end of the file: keep what came before
+        counts = _copy_complete_records(files[0], writer)
         writer.close()
     except BaseException:
         writer._writer.abort()
         import shutil
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    # Swap in the recovered bag: the rosbags writer names the file after its directory.
+    _swap_in(tmp, p, files[0])
+    return counts
+
+
+def _copy_complete_records(src: Path, writer: BagWriter) -> dict[str, int]:
+    """Every message of the cut-off MCAP file ``src`` up to its damaged end into
+    ``writer`` (topics added as their channels appear); messages per topic."""
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader  # noqa: F401  (ensures the mcap package is there)
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    counts: dict[str, int] = {}
+    with src.open("rb") as f:
+        # emit_chunks=False: the reader expands the chunks into their records
+        reader = StreamReader(f, skip_magic=False, emit_chunks=False)
+        try:
+            for rec in reader.records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                    _add_recovered_topic(writer, rec, schemas)
+                elif isinstance(rec, Message):
+                    ch = channels.get(rec.channel_id)
+                    if ch is None:
+                        continue
+                    writer.write_raw(ch.topic, rec.log_time, rec.data)
+                    counts[ch.topic] = counts.get(ch.topic, 0) + 1
+        except (McapError, EOFError, ValueError, struct.error, OSError):
+            pass  # the cut-off end of the file: keep what came before
+    return counts
+
+
+def _swap_in(tmp: Path, p: Path, damaged: Path) -> None:
+    """Replace the damaged file with the recovered bag written at ``tmp``: the rosbags
+    writer names the file after its directory."""
     new_file = tmp / f"{tmp.name}.mcap"
-    src.unlink()
+    damaged.unlink()
     new_file.rename(p / f"{p.name}.mcap")
     meta = (tmp / "metadata.yaml").read_text().replace(f"{tmp.name}.mcap", f"{p.name}.mcap")
     (p / "metadata.yaml").write_text(meta)
     (tmp / "metadata.yaml").unlink()
     tmp.rmdir()
-    return counts
 
 
 def _add_recovered_topic(writer: BagWriter, ch: Any, schemas: Mapping[int, Any]) -> None:
@@ -548,4 +558,4 @@ def _add_recovered_topic(writer: BagWriter, ch: Any, schemas: Mapping[int, Any])
 __all__: Sequence[str] = [
     "BagWriter", "Bag", "TopicInfo", "TopicSpec", "QosSpec", "TOPICS", "NOT_RECORDED",
     "SAMPLE_QOS", "LATCHED_QOS", "CLOCK_QOS", "ACK_QOS", "DIAGNOSTICS_QOS", "typestore",
-    "msg_dir", "stamp_ns", "has_stamp", "deserialize", "serialize", "message_class", "recover"]
+    "msg_dir", "cdr_stamp_ns", "has_stamp", "deserialize", "serialize", "message_class", "recover"]

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from rins_analytic.linear import CovarianceTracker
+from rins_analytic.covariance import CovarianceTracker
 from rins_common import topics as T
 from rins_ins import outputs as O
 from rins_kinematics.schedule import GimbalSample

@@ -14,22 +14,29 @@ What a ``cmd_<name>(args)`` receives (``argparse.Namespace``):
 * replay: ``args.bag`` (the input BAG), ``args.speed``, ``args.overrides``,
   ``args.out_bag`` (its ``--bag DIR``), ``args.json``;
 * analyze: ``args.out``;  report: ``args.bag``, ``args.out``, ``args.json``;
-* every command: ``args.command`` and ``args.extra`` (unknown options; only ``test`` gets any).
+* every command: ``args.command``, ``args.extra`` (unknown options; only ``test`` gets any)
+  and ``args.options``, the :class:`rins_common.options.RuntimeOptions` that :func:`main`
+  read from the environment once (a bad value is exit 2 before the command runs).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import importlib.util
+import os
 import sys
 from collections.abc import Callable, Sequence
 
 from rins_common.errors import UserError
+from rins_common.options import from_environ
 
 PROG = "rins"
 
 EPILOG = ("Exit status: 0 success, 2 bad input (the message names the key, value and what "
           "is allowed), 1 a failure while running.")
+
+#: What ``add_subparsers`` returns (the subcommands are added to it).
+_Subparsers = argparse._SubParsersAction
 
 DURATION_HELP = ("simulated duration: 90s, 30min, 2h, 14d or plain seconds "
                  "(default: the scenario's duration_s)")
@@ -66,7 +73,13 @@ def build_parser() -> argparse.ArgumentParser:
                     "Sets itself up on first use (virtual environment, wheels, colcon build).",
         epilog=EPILOG)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for add in (_add_run, _add_batch, _add_replay, _add_analyze, _add_report, _add_scenarios,
+                _add_test):
+        add(sub)
+    return parser
 
+
+def _add_run(sub: _Subparsers) -> None:
     p = sub.add_parser("run", help="run a scenario through the ROS node graph, record a bag",
                        description="Start every node as its own process on one ROS domain "
                                    "($ROS_DOMAIN_ID if set, else a free private one), drive "
@@ -79,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
     _add_json(p)
 
+
+def _add_batch(sub: _Subparsers) -> None:
     p = sub.add_parser("batch", help="run a scenario with the same core code, no middleware",
                        description="Run the scenario in one process without ROS, for long runs "
                                    "and studies; the same numbers as 'run' to float rounding.",
@@ -87,6 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_json(p)
     p.add_argument("--out", metavar="DIR", default=None, help="write plots and data to DIR")
 
+
+def _add_replay(sub: _Subparsers) -> None:
     p = sub.add_parser("replay", help="feed a recorded bag into a fresh INS node",
                        description="Feed a bag's IMU, gimbal (and truth) topics into a fresh "
                                    "INS node, optionally with changed INS settings.",
@@ -99,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="record the replay to this bag directory (must not exist)")
     _add_json(p)
 
+
+def _add_analyze(sub: _Subparsers) -> None:
     p = sub.add_parser("analyze", help="compare the analytic error model with the simulation",
                        description="Evaluate the analytic error model (the paper's equations "
                                    "and the linear error model) beside the simulation and "
@@ -106,6 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_options(p)
     p.add_argument("--out", metavar="DIR", default=None, help="directory for the plots")
 
+
+def _add_report(sub: _Subparsers) -> None:
     p = sub.add_parser("report", help="turn a bag into plots and the summary",
                        description="Read a bag recorded by 'run' or 'replay' and write plots "
                                    "and the same summary.", epilog=EPILOG)
@@ -113,15 +134,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default=None, help="directory for the plots")
     _add_json(p)
 
+
+def _add_scenarios(sub: _Subparsers) -> None:
     sub.add_parser("scenarios", help="list the built-in scenarios, one line each",
                    description="List the built-in scenarios with one line each.", epilog=EPILOG)
 
-    p = sub.add_parser("test", help="run the whole test suite (pytest)",
-                       description="Run the unit tests of every package and the end-to-end "
-                                   "tests in tests/ with pytest and the repository's pytest.ini. "
-                                   "Arguments not known here are passed to pytest "
-                                   "(e.g. -k NAME, -x, -m slow, --co).", epilog=EPILOG)
-    return parser
+
+def _add_test(sub: _Subparsers) -> None:
+    sub.add_parser("test", help="run the whole test suite (pytest)",
+                   description="Run the unit tests of every package and the end-to-end "
+                               "tests in tests/ with pytest and the repository's pytest.ini. "
+                               "Arguments not known here are passed to pytest "
+                               "(e.g. -k NAME, -x, -m slow, --co).", epilog=EPILOG)
 
 
 def _subparser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
@@ -182,6 +206,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: '{args.command}' is not implemented yet", file=sys.stderr)
         return 1
     try:
+        args.options = from_environ(os.environ)  # the environment, read once
         return int(func(args) or 0)
     except UserError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)

@@ -1,8 +1,9 @@
 """The player: a recorded bag's sensor streams back onto the ROS graph, flow controlled.
 
-Used in-process by ``./rins replay`` (the orchestrator drives ``/clock``; on each clock
-step the player publishes every recorded message with a stamp <= clock, in time order,
-as the original serialized bytes), and standalone as the console script ``player``::
+Used in-process by ``./rins replay`` (the orchestrator, :mod:`rins_tools.graph`, drives
+``/clock``; on each clock step the player publishes every recorded message with a stamp
+<= clock, in time order, as the original serialized bytes), and standalone as the
+console script ``player``::
 
     player BAG [--speed X|max] [--wait-for NODE ...] [--ros-args ...]
 
@@ -134,14 +135,18 @@ def main(args: Sequence[str] | None = None) -> int:
 
     from rclpy.utilities import remove_ros_args
 
+    from rins_common.options import from_environ
     from rins_common.units import NS
 
-    from . import orchestrator as O
+    from .graph.flow import FlowControl, flow_window_ns
+    from .graph.runtime import Graph, Signals
+    from .graph.session import parse_speed
 
     argv = list(sys.argv if args is None else args)
     opts = _parse(remove_ros_args(argv)[1:])
     try:
-        speed = O.parse_speed(opts.speed, 1.0)
+        options = from_environ(os.environ)
+        speed = parse_speed(opts.speed, 1.0)
         if speed is None and not opts.wait_for:
             raise UserError("--speed max needs --wait-for NODE (a consumer to pace against)")
         bag = B.Bag(opts.bag)
@@ -149,18 +154,18 @@ def main(args: Sequence[str] | None = None) -> int:
     except UserError as exc:
         print(f"player: {exc}", file=sys.stderr)
         return 2
-    domain = int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
+    domain = options.domain_id if options.domain_id is not None else 0
     rate = _imu_rate(bag)
-    flow = O.FlowControl(end_ns=player.end_ns, imu_rate_hz=rate,
-                         last_imu_ns=player.last_imu_ns,
-                         window_ns=O.flow_window_ns(0.2, rate), speed=speed, producers={},
-                         consumers=list(opts.wait_for))
+    flow = FlowControl(end_ns=player.end_ns, imu_rate_hz=rate, last_imu_ns=player.last_imu_ns,
+                       window_ns=flow_window_ns(0.2, rate), speed=speed, producers={},
+                       consumers=list(opts.wait_for))
     player.consumers = max(1, len(opts.wait_for))
-    graph = O.Graph(children=[], env=dict(os.environ), log_dir=Path("."), flow=flow,
-                    domain_id=domain, scenario_yaml=bag.scenario_yaml() or "", player=player)
+    graph = Graph(children=[], env=dict(os.environ), log_dir=Path("."), flow=flow,
+                  domain_id=domain, scenario_yaml=bag.scenario_yaml() or "", player=player,
+                  executor=options.executor, trace_flow=options.trace_flow)
     print(f"player: {opts.bag}: {player.end_ns / NS:g} s, {player.n_imu} IMU samples, "
           f"domain {domain}", file=sys.stderr, flush=True)
-    with O.Signals() as signals:
+    with Signals() as signals:
         outcome = graph.run(signals)
     print(f"player: {outcome.status}; published {player.published} IMU samples in "
           f"{outcome.wall_s:.1f} s", file=sys.stderr)

@@ -69,17 +69,6 @@ def ros_message_class(msgtype: str) -> Any:
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
-def make_executor(context: Any) -> Any:
-    """The executor of the rins tool processes: rclpy's EventsExecutor (about 14 us per
-    raw message here, against about 110 us for the SingleThreadedExecutor); set
-    ``RINS_EXECUTOR=single`` to use the classic one."""
-    if os.environ.get("RINS_EXECUTOR", "events") == "single":
-        from rclpy.executors import SingleThreadedExecutor
-        return SingleThreadedExecutor(context=context)
-    from rclpy.experimental import EventsExecutor
-    return EventsExecutor(context=context)
-
-
 class Recorder:
     """The recorder's node and bag (one instance per process).
 
@@ -148,7 +137,7 @@ class Recorder:
         write = self.writer.write_raw
         if topic == T.IMU_RAW:
             def on_imu(data: bytes) -> None:
-                t_ns = B.stamp_ns(data)
+                t_ns = B.cdr_stamp_ns(data)
                 write(topic, t_ns, data)
                 self.messages += 1
                 self.last_rx_wall = time.monotonic()
@@ -164,7 +153,7 @@ class Recorder:
             return on_imu
         if topic == T.CLOCK:
             def on_clock(data: bytes) -> None:
-                t_ns = B.stamp_ns(data)
+                t_ns = B.cdr_stamp_ns(data)
                 write(topic, t_ns, data)
                 self.messages += 1
                 self.last_rx_wall = time.monotonic()
@@ -180,7 +169,7 @@ class Recorder:
             return on_clock
         if B.has_stamp(msgtype):
             def on_stamped(data: bytes) -> None:
-                write(topic, B.stamp_ns(data), data)
+                write(topic, B.cdr_stamp_ns(data), data)
                 self.messages += 1
                 self.last_rx_wall = time.monotonic()
             return on_stamped
@@ -247,10 +236,16 @@ def main(args: Sequence[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
+    from rins_common.options import from_environ
     from rins_common.ros_params import freeze_heap
 
     argv = list(sys.argv if args is None else args)
     opts = _parse(remove_ros_args(argv)[1:])
+    try:
+        options = from_environ(os.environ)
+    except UserError as exc:
+        print(f"recorder: {exc}", file=sys.stderr)
+        return 2
     stop = {"signal": 0}
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -278,15 +273,17 @@ def main(args: Sequence[str] | None = None) -> int:
             print(f"recorder: {exc}", file=sys.stderr)
             return 2
         freeze_heap()
-        return _run(rec, context, stop)
+        return _run(rec, context, stop, options.executor)
     finally:
         if rec is not None:
             rec.node.destroy_node()
         rclpy.try_shutdown()
 
 
-def _run(rec: Recorder, context: Any, stop: dict[str, int]) -> int:
-    executor = make_executor(context)
+def _run(rec: Recorder, context: Any, stop: dict[str, int], executor_kind: str) -> int:
+    from rins_common.ros_params import make_executor
+
+    executor = make_executor(context, executor_kind)
     executor.add_node(rec.node)
     now = time.monotonic()
     next_ready = next_flush = next_discover = now

@@ -27,6 +27,7 @@ from rins_common.config import (
     set_dotted,
 )
 from rins_common.errors import UserError
+from rins_common.yamlio import load_strict
 from rins_imu_sim import config as _imu
 from rins_ins import config as _ins
 from rins_turntable import config as _turntable
@@ -90,11 +91,7 @@ def _read(name_or_file: str) -> tuple[str, dict[str, Any]]:
         text = resources.files("rins_common").joinpath("scenarios", name_or_file + ".yaml"
                                                        ).read_text()
         name = name_or_file
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise UserError(f"scenario {name_or_file!r}: not valid YAML "
-                        f"({str(exc).splitlines()[0]})") from None
+    data = load_strict(text, f"scenario {name_or_file!r}")
     if data is None:
         data = {}
     if not isinstance(data, dict):

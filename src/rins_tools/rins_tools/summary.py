@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -44,6 +44,43 @@ MODES: tuple[str, ...] = ("run", "batch", "replay", "report")
 
 #: NavError.STATUS_NO_TRUTH: the record's errors are not valid.
 STATUS_NO_TRUTH = 64
+
+
+@dataclass(frozen=True, slots=True)
+class NavErrorRow:
+    """One NavError record: the fields the summary uses (a graph run collects these from
+    its live ``/rins/ins/error`` subscription).
+
+    Attributes
+    ----------
+    t_ns : int
+        ``header.stamp``, simulated time [ns].
+    lat_error_m, lon_error_m, radial_error_m : float
+        Position errors INS - truth [m].
+    status : int
+        NavError status bit flags.
+    imu_samples, gimbal_missing : int
+        The INS's counters at this record.
+    """
+
+    t_ns: int
+    lat_error_m: float
+    lon_error_m: float
+    radial_error_m: float
+    status: int
+    imu_samples: int
+    gimbal_missing: int
+
+    @classmethod
+    def from_msg(cls, m: Any) -> NavErrorRow:
+        """From a NavError message (rclpy or rosbags) or anything with its field names."""
+        return cls(m.header.stamp.sec * NS + m.header.stamp.nanosec, m.lat_error_m,
+                   m.lon_error_m, m.radial_error_m, m.status, m.imu_samples, m.gimbal_missing)
+
+    def astuple(self) -> tuple[int, float, float, float, int, int, int]:
+        """The fields in the order of :meth:`ErrorSeries.from_rows`."""
+        return (self.t_ns, self.lat_error_m, self.lon_error_m, self.radial_error_m,
+                self.status, self.imu_samples, self.gimbal_missing)
 
 
 @dataclass(frozen=True)
@@ -78,9 +115,12 @@ class ErrorSeries:
     def from_records(cls, records: Iterable[Any]) -> ErrorSeries:
         """Columns from NavError-like objects (rclpy or rosbags messages, or anything
         with the NavError field names and ``header.stamp``)."""
-        rows = [(r.header.stamp.sec * NS + r.header.stamp.nanosec, r.lat_error_m, r.lon_error_m,
-                 r.radial_error_m, r.status, r.imu_samples, r.gimbal_missing) for r in records]
-        return cls.from_rows(rows)
+        return cls.from_nav_rows([NavErrorRow.from_msg(r) for r in records])
+
+    @classmethod
+    def from_nav_rows(cls, rows: Sequence[NavErrorRow]) -> ErrorSeries:
+        """Columns from :class:`NavErrorRow` records."""
+        return cls.from_rows([r.astuple() for r in rows])
 
     @classmethod
     def from_rows(cls, rows: list[tuple]) -> ErrorSeries:
@@ -238,5 +278,5 @@ def check_json_target(target: str | None) -> None:
         raise UserError(f"--json: directory {str(parent)!r} of {str(target)!r} does not exist")
 
 
-__all__ = ["CONTRACT_KEYS", "MODES", "ErrorSeries", "summarize", "format_summary", "write_json",
-           "check_json_target"]
+__all__ = ["CONTRACT_KEYS", "MODES", "NavErrorRow", "ErrorSeries", "summarize",
+           "format_summary", "write_json", "check_json_target"]

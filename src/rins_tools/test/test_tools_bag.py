@@ -57,7 +57,7 @@ def test_rins_types_are_registered_from_the_msg_files():
 def test_stamp_is_read_from_the_cdr_bytes():
     t_ns, m = _imu(7)
     data = B.serialize(m, "sensor_msgs/msg/Imu")
-    assert B.stamp_ns(data) == t_ns == 700_000_000
+    assert B.cdr_stamp_ns(data) == t_ns == 700_000_000
     assert B.has_stamp("sensor_msgs/msg/Imu") and B.has_stamp("rosgraph_msgs/msg/Clock")
     assert B.has_stamp("rins_msgs/msg/GimbalState") and not B.has_stamp("std_msgs/msg/String")
 

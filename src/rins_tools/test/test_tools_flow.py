@@ -3,6 +3,7 @@ the window, pacing on the IMU stamps, the end, the poke; plus the session helper
 (--speed, --bag, parameters files)."""
 from __future__ import annotations
 
+import os
 import signal
 
 import pytest
@@ -10,9 +11,12 @@ import yaml
 
 from rins_common import topics as T
 from rins_common.errors import UserError
+from rins_common.options import from_environ
 from rins_common.timing import sample_index, sample_times_ns
-from rins_tools import orchestrator as O
 from rins_tools import params as P
+from rins_tools.graph import flow as F
+from rins_tools.graph import session as S
+from rins_tools.graph import supervision as SV
 
 NS = 1_000_000_000
 
@@ -20,7 +24,7 @@ NS = 1_000_000_000
 def _flow(speed=None, rate=20.0, end_s=10.0, window_s=0.15, consumers=("ins", "recorder")):
     end = int(end_s * NS)
     n = sample_index(rate, end)
-    return O.FlowControl(end_ns=end, imu_rate_hz=rate,
+    return F.FlowControl(end_ns=end, imu_rate_hz=rate,
                          last_imu_ns=int(sample_times_ns(rate, n, n + 1)[0]),
                          window_ns=int(window_s * NS), speed=speed,
                          producers={"turntable": len(consumers), "imu_sim": len(consumers)},
@@ -75,7 +79,7 @@ def test_paced_clock_follows_the_wall_on_the_imu_stamps():
     assert f.next_clock(101.26) == int(2.5 * NS)
     f.published(int(2.5 * NS), 101.26)
     # the next step is due when t_51 = 2.55 s is reached: 1.275 s after the start
-    assert f.wake_in(101.26) == pytest.approx(min(O.POKE_S, 0.015), abs=1e-9)
+    assert f.wake_in(101.26) == pytest.approx(min(F.POKE_S, 0.015), abs=1e-9)
     assert f.next_clock(101.27) is None
     assert f.next_clock(101.2751) == int(2.55 * NS)
 
@@ -90,13 +94,13 @@ def test_paced_steps_are_coarser_when_they_would_come_too_fast():
 def test_flow_window_stays_below_the_ins_sync_timeout():
     # the INS gives up on a gimbal partner once it has seen a time sync_timeout_s past
     # the sample: the clock may never lead the INS's acknowledged stamp by that much
-    assert O.flow_window_ns(0.2, 20.0) == int(0.15 * NS)
-    assert O.flow_window_ns(0.2, 100.0) == int(0.19 * NS)
-    assert O.flow_window_ns(5.0, 100.0) == int((T.FLOW_WINDOW_S - 0.01) * NS)
-    assert O.flow_window_ns(0.001, 100.0) == int(0.01 * NS)  # never below one sample
+    assert F.flow_window_ns(0.2, 20.0) == int(0.15 * NS)
+    assert F.flow_window_ns(0.2, 100.0) == int(0.19 * NS)
+    assert F.flow_window_ns(5.0, 100.0) == int((T.FLOW_WINDOW_S - 0.01) * NS)
+    assert F.flow_window_ns(0.001, 100.0) == int(0.01 * NS)  # never below one sample
 
 
-def _simulate(f: O.FlowControl, rate: float, ack_every: int, timeout_ns: int):
+def _simulate(f: F.FlowControl, rate: float, ack_every: int, timeout_ns: int):
     """Drive ``f`` against consumers that consume everything a clock step released,
     ack every ``ack_every`` samples and on every /clock (after the data in the
     re-sent case only), and check the window invariant the INS relies on."""
@@ -136,12 +140,12 @@ def _simulate(f: O.FlowControl, rate: float, ack_every: int, timeout_ns: int):
 @pytest.mark.parametrize("rate", [20.0, 100.0, 400.0])
 def test_protocol_terminates_and_keeps_the_lead_below_the_sync_timeout(rate):
     timeout_ns = int(0.2 * NS)
-    f = _flow(rate=rate, end_s=20.0, window_s=O.flow_window_ns(0.2, rate) / NS)
+    f = _flow(rate=rate, end_s=20.0, window_s=F.flow_window_ns(0.2, rate) / NS)
     steps, pokes = _simulate(f, rate, T.ACK_EVERY_SAMPLES, timeout_ns)
     assert f.clock_ns == f.end_ns and steps > 0
     # a window smaller than ACK_EVERY_SAMPLES samples (20 Hz) only moves with pokes;
     # at higher rates the consumers' own acks keep it going
-    assert (pokes > 0) == (O.flow_window_ns(0.2, rate) < T.ACK_EVERY_SAMPLES * NS / rate)
+    assert (pokes > 0) == (F.flow_window_ns(0.2, rate) < T.ACK_EVERY_SAMPLES * NS / rate)
 
 
 def test_released_samples_follow_the_clock():
@@ -154,38 +158,39 @@ def test_released_samples_follow_the_clock():
 @pytest.mark.parametrize("text, expected", [("max", None), ("MAX", None), ("1", 1.0),
                                             ("2.5", 2.5), (None, "default")])
 def test_parse_speed(text, expected):
-    got = O.parse_speed(text, "default")  # type: ignore[arg-type]
+    got = S.parse_speed(text, "default")  # type: ignore[arg-type]
     assert got == expected
 
 
 @pytest.mark.parametrize("text", ["0", "-1", "fast", "nan", "inf", ""])
 def test_bad_speed_is_a_user_error(text):
     with pytest.raises(UserError, match="--speed"):
-        O.parse_speed(text)
+        S.parse_speed(text)
 
 
 def test_bag_directories(tmp_path, monkeypatch):
     monkeypatch.setenv("RINS_ROOT", str(tmp_path))
-    a = O.resolve_bag_dir(None, "quickstart")
+    root = S.repo_root(from_environ(os.environ))
+    a = S.resolve_bag_dir(None, "quickstart", root)
     assert a.parent == tmp_path / "bags" and a.name.startswith("quickstart-")
     a.mkdir(parents=True)
-    b = O.default_bag_dir("quickstart")
+    b = S.default_bag_dir("quickstart", root)
     assert b != a and not b.exists()  # same second: a suffix, never the same directory
     with pytest.raises(UserError, match="already exists"):
-        O.resolve_bag_dir(str(a), "quickstart")
+        S.resolve_bag_dir(str(a), "quickstart", root)
 
 
 def test_domain_from_the_environment(monkeypatch):
     monkeypatch.setenv("ROS_DOMAIN_ID", "42")
-    assert O.pick_domain() == (42, None, False)
+    assert S.pick_domain(from_environ(os.environ)) == (42, None, False)
     monkeypatch.setenv("ROS_DOMAIN_ID", "x")
     with pytest.raises(UserError, match="ROS_DOMAIN_ID"):
-        O.pick_domain()
+        S.pick_domain(from_environ(os.environ))
 
 
 def test_describe_exit():
-    assert O.describe_exit(1) == "exit status 1"
-    assert O.describe_exit(-signal.SIGKILL) == "killed by SIGKILL"
+    assert SV.describe_exit(1) == "exit status 1"
+    assert SV.describe_exit(-signal.SIGKILL) == "killed by SIGKILL"
 
 
 def test_parameters_files_give_each_node_its_keys(tmp_path):

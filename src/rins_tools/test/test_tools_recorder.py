@@ -14,9 +14,9 @@ from rclpy.context import Context
 from rclpy.node import Node
 
 from rins_common import topics as T
+from rins_common.ros_params import make_executor
 from rins_tools import bag as B
-from rins_tools.recorder import Recorder, make_executor
-from rins_tools.testing import ros_domain  # noqa: F401  (fixture)
+from rins_tools.recorder import Recorder
 
 pytestmark = pytest.mark.ros
 

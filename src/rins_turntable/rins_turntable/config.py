@@ -29,6 +29,9 @@ SECTION = Section("turntable", (
     Key("publish_rate_hz", 0.0, "gimbal state publication rate [Hz]; 0 = the IMU rate (the INS "
         "pairs gimbal and IMU samples by stamp, so keep 0 unless you only visualise)",
         lo=0.0, hi=2000.0),
+    Key("tf_rate_hz", 10.0, "rate of the gimbal's /tf transforms base_link -> rins_outer -> "
+        "rins_imu (true joint angles) for RViz and Foxglove [Hz]; 0 = no /tf", lo=0.0,
+        hi=2000.0),
     Section("encoder", (
         Key("resolution_arcsec", 0.0, "encoder quantization step [arcsec]; 0 = exact angles",
             lo=0.0, hi=3600.0),
@@ -62,6 +65,7 @@ class TurntableConfig:
     stop_s: float = 30.0
     accel_deg_s2: float = 0.0
     publish_rate_hz: float = 0.0
+    tf_rate_hz: float = 10.0
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
 
     @classmethod

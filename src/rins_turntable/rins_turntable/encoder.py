@@ -106,6 +106,21 @@ class EncoderModel:
                        omega_vi_i=omega)
 
 
+def joint_rotations(angles_rad: ArrayLike) -> tuple[NDArray, NDArray]:
+    """The rotation of each joint: ``rot_vehicle_outer = Rx(outer)``, ``rot_outer_imu =
+    Rz(inner)`` (scalar-last, each (N, 4)); their product is ``rot_vehicle_imu``.
+
+    These are the transforms ``base_link -> rins_outer -> rins_imu`` of /tf and the URDF.
+
+    Parameters
+    ----------
+    angles_rad : (N, 2)
+        Outer (about vehicle x), inner (about the outer frame's z) joint angles [rad].
+    """
+    a = np.asarray(angles_rad, dtype=float)
+    return quat_from_axis_angle(_X, a[:, OUTER]), quat_from_axis_angle(_Z, a[:, INNER])
+
+
 def gimbal_kinematics(angles_rad: ArrayLike, rates_rad_s: ArrayLike) -> tuple[NDArray, NDArray]:
     """``rot_vehicle_imu`` and ``omega_vi_i`` from joint angles and rates.
 
@@ -126,10 +141,10 @@ def gimbal_kinematics(angles_rad: ArrayLike, rates_rad_s: ArrayLike) -> tuple[ND
     """
     a = np.asarray(angles_rad, dtype=float)
     r = np.asarray(rates_rad_s, dtype=float)
-    q = quat_mul(quat_from_axis_angle(_X, a[:, OUTER]), quat_from_axis_angle(_Z, a[:, INNER]))
+    q = quat_mul(*joint_rotations(a))
     c, s = np.cos(a[:, INNER]), np.sin(a[:, INNER])
     omega = np.stack([c * r[:, OUTER], -s * r[:, OUTER], r[:, INNER]], axis=-1)
     return q, omega
 
 
-__all__ = ["EncoderModel", "gimbal_kinematics"]
+__all__ = ["EncoderModel", "gimbal_kinematics", "joint_rotations"]

@@ -3,7 +3,8 @@
 Parameters (read-only, declared with descriptors and ranges from
 :data:`rins_turntable.config.SECTION`): ``turntable.sequence``, ``turntable.rate_deg_s``,
 ``turntable.stop_s``, ``turntable.accel_deg_s2``, ``turntable.publish_rate_hz``,
-``turntable.encoder.resolution_arcsec``, ``turntable.encoder.latency_s``, and ``rate_hz``
+``turntable.tf_rate_hz``, ``turntable.encoder.resolution_arcsec``,
+``turntable.encoder.latency_s``, and ``rate_hz``
 (the IMU rate, passed by the orchestrator; the publication rate unless
 ``turntable.publish_rate_hz`` > 0). A bad value: one error line, exit status 2.
 
@@ -14,6 +15,10 @@ Topics (QoS from :mod:`rins_common.topics`):
   ``/rins/gimbal/joint_states`` (sensor_msgs/JointState: ``rins_outer``, ``rins_inner``,
   position and velocity), RELIABLE, KEEP_LAST ``SAMPLE_QUEUE_DEPTH``, VOLATILE, stamped
   exactly at the sample times ``t_k = round(k * 1e9 / rate)``, k >= 1;
+* publishes ``/tf`` (tf2_msgs/TFMessage: ``base_link -> rins_outer -> rins_imu`` from the
+  true joint angles, at ``turntable.tf_rate_hz`` stamps ``round(j * 1e9 / tf_rate)``) and,
+  latched, ``/robot_description`` (std_msgs/String: the gimbal's URDF from
+  ``share/rins_turntable/urdf``, as robot_state_publisher publishes it);
 * publishes ``/rins/flow/ack`` (rins_msgs/FlowAck, RELIABLE, depth 1000).
 
 Flow control (producer side, see :mod:`rins_common.topics`): nothing is published before
@@ -31,23 +36,30 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from rins_common import topics
 from rins_common.config import Key, Section
 from rins_common.ros_params import (
     ACK_QOS,
     SAMPLE_QOS,
+    TF_QOS,
+    TF_STATIC_QOS,
     declare_section,
     reject_undeclared,
     run_node,
     use_sim_clock,
 )
+from rins_common.ros_tf import tf_message, transform_msg
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import NS
 from rins_kinematics.schedule import JOINT_NAMES, GimbalSample
 from rins_msgs.msg import FlowAck, GimbalState
 
 from .config import SECTION, TurntableConfig
+from .encoder import joint_rotations
+from .urdf import gimbal_urdf
 
 NODE_NAME = "turntable"
 
@@ -97,6 +109,12 @@ class TurntableNode(Node):
         self._state_pub = self.create_publisher(GimbalState, topics.GIMBAL_STATE, SAMPLE_QOS)
         self._joint_pub = self.create_publisher(JointState, topics.GIMBAL_JOINTS, SAMPLE_QOS)
         self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
+        self._tf_rate_hz = self.config.tf_rate_hz
+        self._next_j = 1          # next /tf stamp number
+        self._tf_pub = (self.create_publisher(TFMessage, topics.TF, TF_QOS)
+                        if self._tf_rate_hz > 0 else None)
+        self._urdf_pub = self.create_publisher(String, topics.ROBOT_DESCRIPTION, TF_STATIC_QOS)
+        self._urdf_pub.publish(String(data=gimbal_urdf()))
         # stamps come from the sample numbers, never from the node's clock; sim time only
         # keeps the node's own clock (logging) consistent with the graph
         self._clock_sub = use_sim_clock(self, self._on_clock)
@@ -139,6 +157,8 @@ class TurntableNode(Node):
             t_ns = sample_times_ns(self.rate_hz, self._next_k, k1)
             self._publish(self.encoder.read(self.schedule, t_ns))
             self._next_k = k1
+        if self._tf_pub is not None:
+            self._publish_tf(clock_ns)
 
     # -- messages -------------------------------------------------------------------------
     def _publish(self, s: GimbalSample) -> None:
@@ -166,6 +186,20 @@ class TurntableNode(Node):
             js.velocity = rate
             self._joint_pub.publish(js)
         self._published += len(cols[0])
+
+    def _publish_tf(self, clock_ns: int) -> None:
+        """The joint transforms at every /tf stamp up to ``clock_ns``, true angles."""
+        j_last = sample_index(self._tf_rate_hz, clock_ns)
+        if self._next_j > j_last:
+            return
+        t_ns = sample_times_ns(self._tf_rate_hz, self._next_j, j_last + 1)
+        self._next_j = j_last + 1
+        q_outer, q_inner = joint_rotations(self.schedule.state(t_ns).angles_rad)
+        sec, nsec = np.divmod(t_ns, NS)
+        for s, ns, qo, qi in zip(sec.tolist(), nsec.tolist(), q_outer.tolist(), q_inner.tolist()):
+            self._tf_pub.publish(tf_message(
+                transform_msg(s, ns, topics.FRAME_VEHICLE, topics.FRAME_OUTER, qo),
+                transform_msg(s, ns, topics.FRAME_OUTER, topics.FRAME_IMU, qi)))
 
 
 def main(args: list[str] | None = None) -> int:

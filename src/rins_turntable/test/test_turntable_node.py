@@ -21,10 +21,10 @@ from sensor_msgs.msg import JointState
 from rins_common import topics
 from rins_common.errors import UserError
 from rins_common.ros_params import CLOCK_QOS
+from rins_common.testing import header_stamp_ns, spin_until
 from rins_common.units import NS
 from rins_kinematics.schedule import yuan16
 from rins_msgs.msg import FlowAck, GimbalState
-from rins_tools.testing import ros_context, ros_domain, spin_until, stamp_ns  # noqa: F401  (fixture)
 from rins_turntable.node import ACK_QOS, SAMPLE_QOS, TurntableNode
 
 pytestmark = pytest.mark.ros
@@ -91,10 +91,10 @@ def test_flow_control_stamps_counts_and_values(ctx):
         node.destroy_node()
         probe.node.destroy_node()
 
-    t = np.array([stamp_ns(m) for m in probe.states])
+    t = np.array([header_stamp_ns(m) for m in probe.states])
     k = np.arange(1, 622)
     assert_array_equal(t, k * 50_000_000)
-    assert_array_equal([stamp_ns(m) for m in probe.joints], t)
+    assert_array_equal([header_stamp_ns(m) for m in probe.joints], t)
     truth = yuan16().state(t)
     assert_array_equal([m.cycle for m in probe.states], truth.cycle)
     assert_array_equal([m.step for m in probe.states], truth.step)

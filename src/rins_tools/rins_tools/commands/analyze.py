@@ -5,7 +5,7 @@ For a scenario it evaluates
 * **M&S**: the navigation equations simulated (the batch engine,
   :func:`rins_tools.batch.simulate`, the same cores as the node graph);
 * **linear model**: the linear error model of eqs. (1)-(2) driven by every
-  deterministic IMU error term (:func:`rins_analytic.linear.run_linear_model`);
+  deterministic IMU error term (:func:`rins_analytic.runner.run_linear_model`);
 * **closed form** ("Equation"): the paper's superposed responses (eqs. 16-46,
   :mod:`rins_analytic.closed_form`), evaluated once per 720 s cycle as the paper plots,
   in full and with the paper's truncation (eq. 27 for Fig. 2, eq. 43 for Fig. 3),
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
-import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -93,7 +92,7 @@ def closed_form_curves(scenario, t_cycle_s: NDArray, dense_step_s: float = 60.0)
     ``coupled`` is the full closed form with ``sqrt(w_s^2 + w_f^2)`` for ``w_s``.
     """
     from rins_analytic import closed_form as cf
-    from rins_analytic.linear import deterministic_config
+    from rins_analytic.inputs import deterministic_config
 
     imu = deterministic_config(scenario.imu)
     terms = cf.GyroTerms.from_imu(imu)
@@ -147,7 +146,7 @@ def _at(t_query: NDArray, t: NDArray, v: NDArray) -> NDArray:
 def analyze(scenario, with_ms: bool = True) -> Analysis:
     """Evaluate M&S, the linear model and the closed form for ``scenario``."""
     from rins_analytic import closed_form as cf
-    from rins_analytic.linear import run_linear_model
+    from rins_analytic.runner import run_linear_model
 
     lin = run_linear_model(scenario)
     linear = Curve("linear model (eqs. 1-2)", lin.t_s, lin.north_m, lin.east_m, lin.wall_s)
@@ -170,7 +169,7 @@ def analyze(scenario, with_ms: bool = True) -> Analysis:
 def sigma_curve(scenario, step_s: float = 60.0) -> tuple[Curve | None, str]:
     """1-sigma latitude/longitude error [m] every ``step_s`` from the covariance tracker
     (None when the scenario has no stochastic term)."""
-    from rins_analytic.linear import CovarianceTracker
+    from rins_analytic.covariance import CovarianceTracker
 
     tracker = CovarianceTracker.from_scenario(scenario)
     if not tracker.enabled:
@@ -196,37 +195,60 @@ def _peak(t: NDArray, v: NDArray) -> tuple[float, float]:
 
 def table_rows(a: Analysis) -> list[tuple[str, str]]:
     """``(name, value)`` rows of the text table."""
-    rows: list[tuple[str, str]] = []
     sc = a.scenario
-    rows.append(("scenario", f"{sc.name}: {sc.description}"))
-    rows.append(("duration", f"{sc.duration_s:g} s ({sc.duration_s / 3600:.2f} h), "
-                 f"IMU {sc.imu.rate_hz:g} Hz, sequence {sc.turntable.sequence}"))
-    lin = a.linear
+    rows: list[tuple[str, str]] = [
+        ("scenario", f"{sc.name}: {sc.description}"),
+        ("duration", f"{sc.duration_s:g} s ({sc.duration_s / 3600:.2f} h), "
+         f"IMU {sc.imu.rate_hz:g} Hz, sequence {sc.turntable.sequence}")]
+    rows += _linear_rows(a.linear)
+    ref_peak = abs(_peak(a.linear.t_s, a.linear.north_m)[0])
+    if a.ms is not None:
+        ref_peak = abs(_peak(a.ms.t_s, a.ms.north_m)[0])
+        rows += _ms_rows(a.ms, a.linear, ref_peak)
+    else:
+        rows.append(("M&S", a.ms_note))
+    rows += _closed_form_rows(a, ref_peak)
+    if a.sigma is not None:
+        rows.append(("final 1-sigma lat / lon error",
+                     f"{a.sigma.north_m[-1]:.4g} m / {a.sigma.east_m[-1]:.4g} m; "
+                     f"{a.sigma_note}; computed in {a.sigma.wall_s:.2f} s"))
+    return rows
+
+
+def _linear_rows(lin: Curve) -> list[tuple[str, str]]:
+    """Peaks of the linear model."""
     peak_lin, t_lin = _peak(lin.t_s, lin.north_m)
-    rows.append(("peak |lat error| linear model",
-                 f"{abs(peak_lin):.4g} m ({peak_lin:+.4g} m at {t_lin / 3600:.2f} h); "
-                 f"computed in {lin.wall_s:.2f} s"))
+    rows = [("peak |lat error| linear model",
+             f"{abs(peak_lin):.4g} m ({peak_lin:+.4g} m at {t_lin / 3600:.2f} h); "
+             f"computed in {lin.wall_s:.2f} s")]
     if lin.east_m is not None:
         pe, te = _peak(lin.t_s, lin.east_m)
         rows.append(("peak |lon error| linear model", f"{abs(pe):.4g} m at {te / 3600:.2f} h"))
-    ref_peak = abs(peak_lin)
-    if a.ms is not None:
-        peak_ms, t_ms = _peak(a.ms.t_s, a.ms.north_m)
-        ref_peak = abs(peak_ms)
-        rows.append(("peak |lat error| M&S", f"{abs(peak_ms):.4g} m ({peak_ms:+.4g} m at "
-                     f"{t_ms / 3600:.2f} h); simulated in {a.ms.wall_s:.1f} s"))
-        lin_at = _at(a.ms.t_s, lin.t_s, lin.north_m)
-        d = np.nanmax(np.abs(lin_at - a.ms.north_m))
-        rows.append(("max |linear - M&S| (lat)", f"{d:.4g} m = {100 * d / ref_peak:.3f} % of "
+    return rows
+
+
+def _ms_rows(ms: Curve, lin: Curve, ref_peak: float) -> list[tuple[str, str]]:
+    """Peak of the simulation and its agreement with the linear model."""
+    peak_ms, t_ms = _peak(ms.t_s, ms.north_m)
+    rows = [("peak |lat error| M&S", f"{abs(peak_ms):.4g} m ({peak_ms:+.4g} m at "
+             f"{t_ms / 3600:.2f} h); simulated in {ms.wall_s:.1f} s")]
+    lin_at = _at(ms.t_s, lin.t_s, lin.north_m)
+    d = np.nanmax(np.abs(lin_at - ms.north_m))
+    rows.append(("max |linear - M&S| (lat)", f"{d:.4g} m = {100 * d / ref_peak:.3f} % of "
+                 "the M&S peak"))
+    if ms.east_m is not None and lin.east_m is not None:
+        lon_at = _at(ms.t_s, lin.t_s, lin.east_m)
+        pe_ms = np.nanmax(np.abs(ms.east_m))
+        d = np.nanmax(np.abs(lon_at - ms.east_m))
+        rows.append(("max |linear - M&S| (lon)", f"{d:.4g} m = {100 * d / pe_ms:.3f} % of "
                      "the M&S peak"))
-        if a.ms.east_m is not None and lin.east_m is not None:
-            lon_at = _at(a.ms.t_s, lin.t_s, lin.east_m)
-            pe_ms = np.nanmax(np.abs(a.ms.east_m))
-            d = np.nanmax(np.abs(lon_at - a.ms.east_m))
-            rows.append(("max |linear - M&S| (lon)", f"{d:.4g} m = {100 * d / pe_ms:.3f} % of "
-                         "the M&S peak"))
-    else:
-        rows.append(("M&S", a.ms_note))
+    return rows
+
+
+def _closed_form_rows(a: Analysis, ref_peak: float) -> list[tuple[str, str]]:
+    """The closed form at the cycle samples against the linear model and M&S."""
+    rows: list[tuple[str, str]] = []
+    lin = a.linear
     lin_cyc = _at(a.cycle_t_s, lin.t_s, lin.north_m)
     if a.closed is not None:
         pc, tc = _peak(a.cycle_t_s, a.closed)
@@ -253,10 +275,6 @@ def table_rows(a: Analysis) -> list[tuple[str, str]]:
                      f"{d:.4g} m = {100 * d / ref_peak:.2f} % of the peak"))
     if a.closed_note:
         rows.append(("closed form note", a.closed_note))
-    if a.sigma is not None:
-        rows.append(("final 1-sigma lat / lon error",
-                     f"{a.sigma.north_m[-1]:.4g} m / {a.sigma.east_m[-1]:.4g} m; "
-                     f"{a.sigma_note}; computed in {a.sigma.wall_s:.2f} s"))
     return rows
 
 
@@ -320,10 +338,9 @@ def write_outputs(a: Analysis, out: Path) -> list[Path]:
     return paths
 
 
-def default_out_dir(scenario_name: str) -> Path:
-    """``bags/analysis-<scenario>-<UTC time>/`` under the repository (``$RINS_ROOT``) or
-    the working directory."""
-    root = Path(os.environ.get("RINS_ROOT", "."))
+def default_out_dir(scenario_name: str, root: Path) -> Path:
+    """``bags/analysis-<scenario>-<UTC time>/`` under ``root`` (the repository, from
+    ``RINS_ROOT``, or the working directory)."""
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%SZ")
     safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in scenario_name)
     return root / "bags" / f"analysis-{safe}-{stamp}"
@@ -335,7 +352,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, getattr(args, "overrides", []) or [],
                              args.duration)
-    out = Path(args.out) if args.out else default_out_dir(scenario.name)
+    out = Path(args.out) if args.out else default_out_dir(scenario.name, args.options.root_or("."))
     if out.exists() and not out.is_dir():
         raise UserError(f"--out: {str(out)!r} exists and is not a directory")
     a = analyze(scenario, with_ms=not getattr(args, "no_simulation", False))

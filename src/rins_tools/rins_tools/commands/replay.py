@@ -46,22 +46,23 @@ def replay_scenario(stored_yaml: str | None, bag_path: str, sets: list[str]) -> 
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from .. import bag as B
-    from .. import orchestrator as O
+    from ..graph.session import Session, execute, parse_speed, repo_root, resolve_bag_dir
+    from ..graph.supervision import INS
     from ..player import Player
     from ..summary import check_json_target
 
-    speed = O.parse_speed(args.speed, None)
+    speed = parse_speed(args.speed, None)
     check_json_target(args.json)
     bag = B.Bag(args.bag)
     scn = replay_scenario(bag.scenario_yaml(), args.bag, list(args.overrides))
     player = Player(bag)
-    out = O.resolve_bag_dir(args.out_bag, f"{scn.name}-replay")
+    out = resolve_bag_dir(args.out_bag, f"{scn.name}-replay", repo_root(args.options))
     if out.resolve() == bag.path.resolve():
         raise UserError("--bag: the replay cannot be recorded into the bag it replays")
-    session = O.Session(mode="replay", scenario=scn, end_ns=player.end_ns,
-                        last_imu_ns=player.last_imu_ns, n_imu=player.n_imu, speed=speed,
-                        bag_dir=out, json_path=args.json, roles=(O.INS,), player=player)
+    session = Session(mode="replay", scenario=scn, end_ns=player.end_ns,
+                      last_imu_ns=player.last_imu_ns, n_imu=player.n_imu, speed=speed,
+                      bag_dir=out, json_path=args.json, roles=(INS,), player=player)
     try:
-        return O.execute(session)
+        return execute(session, args.options)
     finally:
         bag.close()

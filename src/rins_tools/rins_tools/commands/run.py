@@ -1,6 +1,6 @@
 """``./rins run``: the scenario through the ROS node graph in simulated time, recorded.
 
-See :mod:`rins_tools.orchestrator` for the process model and the flow control, and
+See :mod:`rins_tools.graph` for the process model and the flow control, and
 docs/orchestrator.md for the options, the bag layout and the exit statuses.
 """
 from __future__ import annotations
@@ -15,18 +15,20 @@ DEFAULT_SPEED = None
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .. import orchestrator as O
+    from ..graph.session import Session, execute, parse_speed, repo_root, resolve_bag_dir
+    from ..graph.supervision import IMU, INS, TURNTABLE
     from ..scenario import load_scenario
     from ..summary import check_json_target
 
     scn = load_scenario(args.scenario, args.overrides, args.duration)
-    speed = O.parse_speed(args.speed, DEFAULT_SPEED)
+    speed = parse_speed(args.speed, DEFAULT_SPEED)
     check_json_target(args.json)
-    bag_dir = None if args.no_record else O.resolve_bag_dir(args.bag, scn.name)
+    bag_dir = (None if args.no_record
+               else resolve_bag_dir(args.bag, scn.name, repo_root(args.options)))
     end_ns = int(round(scn.duration_s * NS))
     n_imu = sample_index(scn.imu.rate_hz, end_ns)
     last_imu_ns = int(sample_times_ns(scn.imu.rate_hz, n_imu, n_imu + 1)[0]) if n_imu else 0
-    session = O.Session(mode="run", scenario=scn, end_ns=end_ns, last_imu_ns=last_imu_ns,
-                        n_imu=n_imu, speed=speed, bag_dir=bag_dir, json_path=args.json,
-                        roles=(O.TURNTABLE, O.IMU, O.INS))
-    return O.execute(session)
+    session = Session(mode="run", scenario=scn, end_ns=end_ns, last_imu_ns=last_imu_ns,
+                      n_imu=n_imu, speed=speed, bag_dir=bag_dir, json_path=args.json,
+                      roles=(TURNTABLE, IMU, INS))
+    return execute(session, args.options)

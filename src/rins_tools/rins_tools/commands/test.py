@@ -7,13 +7,13 @@ import pathlib
 import sys
 
 from rins_common.errors import UserError
+from rins_common.options import RuntimeOptions
 
 
-def repo_root() -> pathlib.Path:
+def repo_root(options: RuntimeOptions) -> pathlib.Path:
     """The repository root: $RINS_ROOT (set by ./rins), else found from this file."""
-    env = os.environ.get("RINS_ROOT")
-    if env:
-        return pathlib.Path(env)
+    if options.root is not None:
+        return options.root
     for parent in pathlib.Path(__file__).resolve().parents:
         if (parent / "pytest.ini").is_file() and (parent / "src").is_dir():
             return parent
@@ -39,7 +39,7 @@ class _CountReport:
 def cmd_test(args: argparse.Namespace) -> int:
     import pytest  # only here: the other subcommands do not need it
 
-    root = repo_root()
+    root = repo_root(args.options)
     ini = root / "pytest.ini"
     os.chdir(root)
     report = _CountReport()

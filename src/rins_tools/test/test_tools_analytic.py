@@ -13,7 +13,7 @@ import scipy.integrate
 import scipy.linalg
 from numpy.testing import assert_allclose
 
-from rins_analytic import linear as an
+import rins_analytic as an
 from rins_common import earth
 from rins_common.site import Site
 from rins_common.units import DEG_H, DEG_RTH, NS, UG_RTHZ

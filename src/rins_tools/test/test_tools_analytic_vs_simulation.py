@@ -10,7 +10,7 @@ on the erroneous increments; the model integrates eqs. (1)-(2). What separates t
   linearisation and not a model error shows in its scaling: halving the bias halves
   the relative residual, negating it keeps its sign;
 * the simulation's own numerical floor (``ideal``: 0.3 mm of latitude error in 6 h)
-  and the model's discretisation (< 2e-5 relative, see ``rins_analytic.linear``): what
+  and the model's discretisation (< 2e-5 relative, see ``rins_analytic.dynamics``): what
   remains for the metre-level rotating scenarios, 0.6 mm in 6 h (0.006 % of the
   9.3 m peak of Fig. 2).
 """
@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rins_analytic import linear as an
+import rins_analytic as an
 from rins_tools.scenario import load_scenario
 
 batch = pytest.importorskip("rins_tools.batch")

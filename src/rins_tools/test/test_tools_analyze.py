@@ -23,7 +23,7 @@ def test_analyze_writes_the_figures_and_the_table(tmp_path, capsys):
     data = np.genfromtxt(out / "cycles.csv", delimiter=",", names=True)
     assert list(data["t_s"]) == [0.0, 720.0, 1440.0, 2160.0, 2880.0, 3600.0]
     # The closed form's classical responses are off by up to ~25 m whatever the span
-    # (O(W / w_s) of the Schuler amplitude, see test_ins_analytic_closed_form); in the
+    # (O(W / w_s) of the Schuler amplitude, see rins_analytic.test_analytic_closed_form); in the
     # first hour the signal is only 90 m, so the bound here is 20 % of that peak.
     peak = np.nanmax(np.abs(data["linear_m"]))
     assert 50.0 < peak < 200.0

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+import rins_analytic as an
 from rins_analytic import closed_form as cf
-from rins_analytic import linear as an
 from rins_common.site import Site
 from rins_common.units import ARCSEC, DEG_H
 from rins_kinematics.schedule import none, yuan16

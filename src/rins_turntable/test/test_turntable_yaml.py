@@ -13,7 +13,8 @@ from rins_common.units import DEG, NS
 from rins_kinematics import schedule as S
 from rins_turntable.config import SECTION, TurntableConfig
 
-CONFIG_DIR = pathlib.Path(__file__).resolve().parents[1] / "config"
+#: the example schedules ship with the schedule code (rins_kinematics/config)
+CONFIG_DIR = pathlib.Path(__file__).resolve().parents[2] / "rins_kinematics" / "config"
 W_R = 12.0 * DEG
 
 
@@ -215,6 +216,6 @@ def test_config_rejects_bad_schedule_file_naming_file_and_field(tmp_path):
 def test_section_keys():
     names = [it.name for it in SECTION.items]
     assert names == ["sequence", "rate_deg_s", "stop_s", "accel_deg_s2", "publish_rate_hz",
-                     "encoder"]
+                     "tf_rate_hz", "encoder"]
     assert set(S.BUILTIN) == {"yuan16", "none"}
     assert all(isinstance(v, str) and v for v in S.BUILTIN.values())

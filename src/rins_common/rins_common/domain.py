@@ -3,7 +3,8 @@
 Each candidate id has a lock file ``<tmp>/rins-ros-domain-<id>.lock``; holding an
 exclusive ``flock`` on it reserves the id. The lock goes away with the holder (even when
 it is killed), so a crashed run never leaks a domain. Used by the orchestrator of
-``./rins run`` and by the tests (fixture ``ros_domain``).
+``./rins run`` (``rins_tools.graph.session``) and by the tests (fixture ``ros_domain`` of
+the repository's ``conftest.py``), so it lives below both (ROS-free, stdlib only).
 """
 from __future__ import annotations
 

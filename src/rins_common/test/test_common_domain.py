@@ -8,7 +8,7 @@ import textwrap
 
 import pytest
 
-from rins_tools.domain import DOMAIN_IDS, acquire_domain, domain_env, release_domain
+from rins_common.domain import DOMAIN_IDS, acquire_domain, domain_env, release_domain
 
 
 def test_ids_are_unique_while_held(tmp_path):
@@ -27,7 +27,7 @@ def test_another_process_holding_a_domain_blocks_it(tmp_path):
     holder = subprocess.Popen(
         [sys.executable, "-c", textwrap.dedent(f"""
             import sys
-            from rins_tools.domain import acquire_domain
+            from rins_common.domain import acquire_domain
             domain_id, handle = acquire_domain(lock_dir={str(tmp_path)!r}, candidates=(42,))
             print(domain_id, flush=True)
             sys.stdin.read()  # hold until the parent closes stdin

@@ -1,21 +1,21 @@
-"""pytest helpers shared by the tests of every package (import the fixtures you need
-into a ``conftest.py``: ``from rins_tools.testing import ros_domain``)."""
+"""Fixtures of every test of the repository (pytest loads this file from the rootdir for
+each of pytest.ini's testpaths: the packages' test/ directories and tests/).
+
+``ros_domain``: a private ROS_DOMAIN_ID, reserved with a lock file under /tmp so that
+parallel test runs never share one (:mod:`rins_common.domain`, the same reservation the
+orchestrator of ``./rins run`` uses), and ``env``, the environment for subprocesses on it
+(ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST). ``ros_context``: an rclpy ``Context`` on such a
+domain, for node tests in the test process itself. Plain helpers (``spin_until``,
+``header_stamp_ns``) are in :mod:`rins_common.testing`.
+"""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
 
 import pytest
 
-from rins_tools.domain import acquire_domain, domain_env, release_domain
-
-
-@dataclass(frozen=True)
-class RosDomain:
-    """A reserved private ROS domain and the environment for processes on it."""
-
-    domain_id: int
-    env: dict[str, str]
+from rins_common.domain import acquire_domain, domain_env, release_domain
+from rins_common.testing import RosDomain
 
 
 @pytest.fixture
@@ -47,21 +47,3 @@ def ros_context(ros_domain, monkeypatch):
         yield context
     finally:
         rclpy.try_shutdown(context=context)
-
-
-def spin_until(executor, predicate, timeout_s: float = 30.0, step_s: float = 0.02) -> bool:
-    """Spin ``executor`` until ``predicate()`` holds or ``timeout_s`` of wall time passes;
-    return the predicate's last value (tests assert on it)."""
-    import time
-
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=step_s)
-    return predicate()
-
-
-def stamp_ns(msg) -> int:
-    """``header.stamp`` of a message as integer nanoseconds."""
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec

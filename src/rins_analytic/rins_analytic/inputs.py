@@ -1,0 +1,206 @@
+"""The linear model's input: the IMU emulator's own sensor errors, rotated into ENU (ROS-free).
+
+The analytic model never re-implements the sensor errors: for every IMU sample it applies
+the IMU engineer's :class:`rins_imu_sim.model.ImuModel` (noise off,
+:func:`deterministic_config`) to the exact truth increments of
+:class:`rins_kinematics.truth.Truth`, takes ``measured - true`` and rotates it into ENU
+with ``rot_n_imu`` of the schedule at the sample's middle. Rotating a sample's increment
+with the attitude at its middle is accurate to ``(rate dt)^2 / 24 = 2e-7`` relative at
+12 deg/s and 100 Hz. A grid step (:func:`samples_per_step` whole samples) sums its
+samples: the exact interval integral the discretisation of
+:mod:`rins_analytic.dynamics` takes.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rins_common.rotation import quat_mul, quat_rotate
+from rins_common.site import Site
+from rins_common.timing import sample_times_ns
+from rins_common.units import NS
+from rins_imu_sim.config import NOISE_TERMS, ImuConfig, without_noise
+from rins_imu_sim.model import ImuModel, resolve_constants
+from rins_kinematics.truth import Truth
+
+
+def grid_sum(values: NDArray, per_step: int) -> NDArray:
+    """Sum consecutive groups of ``per_step`` rows (the last group may be shorter)."""
+    n = len(values)
+    if n == 0:
+        return np.zeros((0,) + values.shape[1:])
+    starts = np.arange(0, n, per_step)
+    return np.add.reduceat(values, starts, axis=0)
+
+
+def rotate_to_nav(rot_n_imu: NDArray, v_b: NDArray) -> NDArray:
+    """Rotate IMU-frame vectors into ENU with the quaternions ``rot_n_imu`` (N, 4)."""
+    return quat_rotate(rot_n_imu, v_b)
+
+
+def samples_per_step(rate_hz: float, step_s: float) -> int:
+    """Whole IMU samples in one grid step (at least one)."""
+    return max(1, int(round(float(step_s) * float(rate_hz))))
+
+
+def deterministic_config(imu: ImuConfig) -> ImuConfig:
+    """The IMU configuration with its random constants drawn (as the simulation draws
+    them from ``imu.seed``) and every noise term off
+    (:data:`rins_imu_sim.config.NOISE_TERMS`: ARW, VRW, bias instability, rate random
+    walk and output quantization). What remains is the deterministic part of every
+    error term (bias, scale factor and asymmetry, quadratic, misalignment, dynamic
+    misalignment, g-sensitivity, temperature terms)."""
+    return without_noise(resolve_constants(imu))
+
+
+def _time_invariant(imu: ImuConfig) -> bool:
+    """True when no error term depends on time except through the motion: no noise
+    and no temperature coefficient acting on a varying temperature."""
+    if any(term.value(imu) for term in NOISE_TERMS):
+        return False
+    t = imu.temperature
+    varies = t.warmup_rise_degc != 0.0 or t.daily_amplitude_degc != 0.0
+    coeffs = (imu.gyro.bias_tc_deg_h_per_degc, imu.gyro.scale_factor_tc_ppm_per_degc,
+              imu.accel.bias_tc_ug_per_degc, imu.accel.scale_factor_tc_ppm_per_degc)
+    return not (varies and any(any(c) for c in coeffs))
+
+
+class TruthSamples:
+    """Exact truth increments and mid-sample attitudes of a block of IMU samples,
+    the last block kept so that several error models (the covariance tracker's unit
+    constants) measuring the same samples share one truth computation."""
+
+    def __init__(self, schedule, site: Site, rate_hz: float):
+        self.schedule = schedule
+        self.site = site
+        self.rate_hz = float(rate_hz)
+        self._truth = Truth(schedule, site)
+        self._last: tuple | None = None
+
+    def get(self, k0: int, k1: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """``(t_ns (N+1,), dtheta_b (N, 3), dv_b (N, 3), rot_n_imu at the middles (N, 4))``
+        of samples ``k0+1 .. k1``."""
+        if self._last is not None and self._last[0] == (k0, k1):
+            return self._last[1]
+        t = sample_times_ns(self.rate_hz, k0, k1 + 1)
+        dth, dv = self._truth.increments(t)
+        tm = t[:-1] + (t[1:] - t[:-1]) // 2
+        q_vi = self.schedule.rot_vehicle_imu(tm)
+        q = quat_mul(np.broadcast_to(self.site.rot_n_vehicle, q_vi.shape), q_vi)
+        self._last = ((k0, k1), (t, dth, dv, q))
+        return t, dth, dv, q
+
+
+class NavErrorInputs:
+    """Per-grid-step ENU error increments of an IMU error model (the model's input).
+
+    For each IMU sample the error increment is ``measured - true`` of the IMU
+    engineer's :class:`rins_imu_sim.model.ImuModel` (noise off, see
+    :func:`deterministic_config`) applied to the exact truth increments of
+    :class:`rins_kinematics.truth.Truth`, rotated into ENU with ``rot_n_imu`` of the
+    schedule at the sample's middle; a grid step sums ``samples_per_step`` samples.
+
+    When nothing varies but the motion and the schedule's cycle is a whole number of
+    grid steps (and of samples), the inputs are periodic: one cycle is computed and
+    reused (exact, since the same stamps, truth and errors repeat).
+
+    Parameters
+    ----------
+    schedule, site : Schedule, Site
+    imu : ImuConfig
+        Configuration used as is (pass :func:`deterministic_config` for the error run).
+    samples_per_step : int
+    truth : TruthSamples, optional
+        Shared with other inputs measuring the same samples.
+    """
+
+    #: Grid steps generated per block on the sequential path (bounds memory).
+    BLOCK_STEPS = 1800
+
+    def __init__(self, schedule, site: Site, imu: ImuConfig, samples_per_step: int,
+                 truth: TruthSamples | None = None):
+        self.schedule = schedule
+        self.site = site
+        self.imu = imu
+        self.rate_hz = float(imu.rate_hz)
+        self.m = int(samples_per_step)
+        self._truth = truth if truth is not None else TruthSamples(schedule, site, self.rate_hz)
+        self._period_steps = self._find_period() if _time_invariant(imu) else None
+        self._cache: NDArray | None = None
+        self._model: ImuModel | None = None
+        self._next_step = 0
+
+    def _find_period(self) -> int | None:
+        rate = self.rate_hz
+        if self.schedule.cycle_ns == 0:
+            period_samples = self.m
+        else:
+            ps = self.schedule.cycle_ns * rate / NS
+            if abs(ps - round(ps)) > 1e-9:
+                return None
+            period_samples = int(round(ps))
+            if period_samples % self.m:
+                return None
+        t = sample_times_ns(rate, 0, 2 * period_samples + 1)
+        shift = t[period_samples]
+        if self.schedule.cycle_ns and shift != self.schedule.cycle_ns:
+            return None
+        if not np.array_equal(t[period_samples:] - t[:period_samples + 1],
+                              np.full(period_samples + 1, shift)):
+            return None
+        return period_samples // self.m
+
+    def _samples(self, model: ImuModel, k0: int, k1: int) -> NDArray:
+        """ENU error increments (N, 6) of samples k0+1..k1 (rad, m/s)."""
+        t, dth, dv, q = self._truth.get(k0, k1)
+        dth_m, dv_m, _ = model.measure(t, dth, dv)
+        out = np.empty((len(dth), 6))
+        out[:, :3] = rotate_to_nav(q, dth_m - dth)
+        out[:, 3:] = rotate_to_nav(q, dv_m - dv)
+        return out
+
+    def _new_model(self) -> ImuModel:
+        return ImuModel(self.imu)
+
+    def steps(self, j0: int, j1: int) -> NDArray:
+        """Summed increments of grid steps ``j0 .. j1 - 1``, shape (K, 6)."""
+        if self._period_steps is not None:
+            if self._cache is None:
+                P = self._period_steps
+                self._cache = grid_sum(self._samples(self._new_model(), 0, P * self.m), self.m)
+            idx = np.arange(j0, j1) % self._period_steps
+            return self._cache[idx]
+        if self._model is None or j0 != self._next_step:
+            if j0 < self._next_step or self._model is None:
+                self._model, self._next_step = self._new_model(), 0
+            if j0 > self._next_step:        # skip ahead (the model is sequential)
+                self.steps(self._next_step, j0)
+        out = []
+        j = j0
+        while j < j1:
+            jb = min(j1, j + self.BLOCK_STEPS)
+            out.append(grid_sum(self._samples(self._model, j * self.m, jb * self.m), self.m))
+            j = jb
+        self._next_step = j1
+        return np.concatenate(out) if out else np.zeros((0, 6))
+
+    def partial(self, j: int, r: int) -> NDArray:
+        """Increments of the first ``r`` samples of step ``j`` (a final partial step),
+        shape (1, 6), computed with a fresh model (deterministic, time-invariant case)
+        or by continuing the sequential one."""
+        if self._period_steps is not None:
+            P = self._period_steps
+            jj = j % P
+            s = self._samples(self._new_model(), 0, jj * self.m + r)
+            return s[jj * self.m:].sum(axis=0, keepdims=True)
+        if self._model is None or self._next_step != j:
+            self.steps(0, 0)
+            self._model, self._next_step = self._new_model(), 0
+            self.steps(0, j)
+        s = self._samples(self._model, j * self.m, j * self.m + r)
+        self._model = None          # the sequential model moved past a step boundary
+        return s.sum(axis=0, keepdims=True)
+
+
+__all__ = ["grid_sum", "rotate_to_nav", "samples_per_step", "deterministic_config",
+           "TruthSamples", "NavErrorInputs"]

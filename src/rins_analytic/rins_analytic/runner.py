@@ -1,0 +1,126 @@
+"""The linear error model over a whole scenario (ROS-free): what ``./rins analyze`` plots.
+
+:func:`run_linear_model` drives :class:`rins_analytic.dynamics.LinearErrorModel` with
+every deterministic IMU error term (:class:`rins_analytic.inputs.NavErrorInputs` of
+:func:`rins_analytic.inputs.deterministic_config`) from the ``ins.initial_*`` errors
+(:func:`initial_state`) and returns the error history on its grid.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rins_common import earth
+from rins_common.conventions import VERTICAL_HOLD
+from rins_common.site import Site
+from rins_common.timing import stamps_of
+from rins_common.units import ARCSEC, NMI, NS
+
+from .dynamics import DV, HELD_STATES, I_DH, I_DLAT, I_DLON, PHI, LinearErrorModel, position_errors_m
+from .inputs import NavErrorInputs, deterministic_config, samples_per_step
+
+
+def initial_state(site: Site, ins) -> NDArray:
+    """Initial error state (9,) from the ``ins.initial_*`` keys.
+
+    The strapdown sets ``q_est = exp(psi) q_true`` (rins_ins.strapdown.initial_state),
+    i.e. ``C_hat = (I + [psi x]) C``, so ``phi = -psi`` in this model's convention.
+    """
+    x0 = np.zeros(9)
+    x0[PHI] = -np.asarray(ins.initial_attitude_error_arcsec, dtype=float) * ARCSEC
+    x0[DV] = np.asarray(ins.initial_velocity_error_m_s, dtype=float)
+    de, dn, du = (float(v) for v in ins.initial_position_error_m)
+    rm_h, rn_h = (float(r) for r in earth.principal_radii(site.lat_rad, site.height_m))
+    x0[I_DLAT] = dn / rm_h
+    x0[I_DLON] = de / (rn_h * math.cos(site.lat_rad))
+    x0[I_DH] = du
+    if ins.vertical == VERTICAL_HOLD:
+        x0[list(HELD_STATES)] = 0.0
+    return x0
+
+
+@dataclass(frozen=True)
+class LinearModelResult:
+    """The linear model's error history on its grid (errors are INS - truth).
+
+    Attributes
+    ----------
+    t_ns : (K+1,) int64
+        Grid times, from 0 [ns].
+    states : (K+1, 9)
+        Error state at those times (:data:`rins_analytic.dynamics.STATE_NAMES`).
+    north_m, east_m, up_m : (K+1,)
+        Latitude, longitude and height errors [m] (contract convention).
+    lat_error_arcsec, lon_error_arcsec : (K+1,)
+    radial_m : (K+1,)
+        Horizontal radial error [m].
+    """
+
+    t_ns: NDArray
+    states: NDArray
+    north_m: NDArray
+    east_m: NDArray
+    up_m: NDArray
+    lat_error_arcsec: NDArray
+    lon_error_arcsec: NDArray
+    wall_s: float = 0.0
+
+    @property
+    def t_s(self) -> NDArray:
+        return self.t_ns / NS
+
+    @property
+    def radial_m(self) -> NDArray:
+        return np.hypot(self.north_m, self.east_m)
+
+    @property
+    def radial_nmi(self) -> NDArray:
+        return self.radial_m / NMI
+
+
+def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 1.0,
+                     chunk_steps: int = 21600) -> LinearModelResult:
+    """The linear error model over a whole scenario (every deterministic IMU error term).
+
+    Parameters
+    ----------
+    scenario : rins_tools.scenario.Scenario
+        Validated scenario (site, turntable, imu, ins sections are used).
+    duration_s : float, optional
+        Default: the scenario's ``duration_s``.
+    step_s : float
+        Grid step [s]; rounded to whole IMU samples.
+    chunk_steps : int
+        Grid steps per vectorised chunk (bounds memory; the result does not depend on it).
+    """
+    t_start = time.perf_counter()
+    site, ins, imu = scenario.site, scenario.ins, scenario.imu
+    dur = float(scenario.duration_s if duration_s is None else duration_s)
+    rate = float(imu.rate_hz)
+    m = samples_per_step(rate, step_s)
+    n_samples = int(round(dur * rate))
+    n_full, rem = divmod(n_samples, m)
+    inputs = NavErrorInputs(scenario.turntable.schedule(), site, deterministic_config(imu), m)
+    model = LinearErrorModel(site, m / rate, ins.vertical, initial_state(site, ins))
+    states = [model.x[None, :].copy()]
+    for j0 in range(0, n_full, chunk_steps):
+        j1 = min(n_full, j0 + chunk_steps)
+        states.append(model.step(inputs.steps(j0, j1)))
+    knots = np.arange(0, n_full + 1, dtype=np.int64) * m
+    if rem:
+        states.append(model.step(inputs.partial(n_full, rem), h=rem / rate))
+        knots = np.append(knots, n_samples)
+    x = np.concatenate(states)
+    t_ns = stamps_of(rate, knots)       # grid times = stamps of every m-th sample
+    north, east, up = position_errors_m(site, x)
+    return LinearModelResult(t_ns=t_ns, states=x, north_m=north, east_m=east, up_m=up,
+                             lat_error_arcsec=x[:, I_DLAT] / ARCSEC,
+                             lon_error_arcsec=x[:, I_DLON] / ARCSEC,
+                             wall_s=time.perf_counter() - t_start)
+
+
+__all__ = ["initial_state", "LinearModelResult", "run_linear_model"]
