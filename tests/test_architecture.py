@@ -57,7 +57,7 @@ ROSDEP = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-y
           "matplotlib": "python3-matplotlib"}
 # Installed from requirements.lock only (no Jazzy rosdep key); optional or tooling.
 PIP_ONLY = {"rosbags", "mcap", "mcap_ros2", "numba", "pytest", "ruamel", "dask", "distributed",
-            "pyarrow", "foxglove"}
+            "pyarrow", "foxglove", "zstandard", "lz4", "websockets", "psutil"}
 
 #: Longest function (lines, ``def`` to its last line) outside a compiled kernel.
 MAX_FUNCTION_LINES = 60

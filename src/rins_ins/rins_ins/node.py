@@ -59,6 +59,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from rins_common import site as _site
 from rins_common import topics
@@ -68,11 +69,13 @@ from rins_common.ros_params import (
     ACK_QOS,
     LATCHED_QOS,
     SAMPLE_QOS,
+    TF_QOS,
     declare_section,
     reject_undeclared,
     run_node,
     use_sim_clock,
 )
+from rins_common.ros_tf import tf_message, transform_msg
 from rins_common.rotation import IDENTITY, quat_rotate
 from rins_common.units import DEG, NS
 from rins_msgs.msg import FlowAck, GimbalState, NavError
@@ -181,6 +184,7 @@ class InsNode(Node):
         self._imu_pub = self.create_publisher(Imu, topics.INS_IMU, SAMPLE_QOS)
         self._err_pub = self.create_publisher(NavError, topics.INS_ERROR, SAMPLE_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, SAMPLE_QOS)
+        self._tf_pub = self.create_publisher(TFMessage, topics.TF, TF_QOS)
         self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
         self._input_subs = (
             self.create_subscription(Imu, topics.IMU_RAW, self._on_imu, SAMPLE_QOS),
@@ -366,10 +370,15 @@ class InsNode(Node):
                                               self.site.height_m)
                 w_nv = outputs.omega_nv_v(sol.lat_rad, sol.height_m, sol.vel_n,
                                           sol.rot_n_vehicle, sol.omega_iv_v)
+                pos_map, rot_map = self.site.pose_in_map(sol.lat_rad, sol.lon_rad,
+                                                         sol.height_m, sol.rot_n_vehicle)
             self._odom_pub.publish(fill(Odometry(), outputs.odom_fields(
                 t, pos_enu[m], sol.vel_n[m], sol.rot_n_vehicle[m], w_nv[m])))
             self._imu_pub.publish(fill(Imu(), outputs.imu_fields(
                 t, sol.rot_n_vehicle[m], sol.omega_iv_v[m], sol.f_v[m])))
+            sec, nsec = divmod(t, NS)
+            self._tf_pub.publish(tf_message(transform_msg(
+                sec, nsec, topics.FRAME_MAP, topics.FRAME_INS_VEHICLE, rot_map[m], pos_map[m])))
             self._waiting.append((t, sol.lat_rad[m], sol.lon_rad[m], sol.height_m[m],
                                   sol.vel_n[m].copy(), sol.rot_n_vehicle[m].copy(), st,
                                   self._consumed + k + 1))

@@ -31,6 +31,9 @@ from typing import Any
 from rins_common import topics as T
 from rins_common.errors import UserError
 
+from . import bag_storage as S
+from .bag_storage import BagWriteError
+
 #: rosbag2 metadata version written (the newest rosbags writes; Jazzy reads it).
 BAG_VERSION = 9
 
@@ -120,6 +123,9 @@ TOPICS: dict[str, TopicSpec] = {s.name: s for s in (
     TopicSpec(T.INS_IMU, "sensor_msgs/msg/Imu", SAMPLE_QOS),
     TopicSpec(T.INS_ERROR, "rins_msgs/msg/NavError", SAMPLE_QOS),
     TopicSpec(T.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTICS_QOS),
+    TopicSpec(T.TF, "tf2_msgs/msg/TFMessage", SAMPLE_QOS),
+    TopicSpec(T.TF_STATIC, "tf2_msgs/msg/TFMessage", LATCHED_QOS),
+    TopicSpec(T.ROBOT_DESCRIPTION, "std_msgs/msg/String", LATCHED_QOS),
     TopicSpec(T.FLOW_ACK, "rins_msgs/msg/FlowAck", ACK_QOS),
 )}
 
@@ -194,6 +200,17 @@ def cdr_stamp_ns(data: bytes | memoryview) -> int:
     return sec * 1_000_000_000 + nsec
 
 
+def tf_stamp_ns(data: bytes | memoryview) -> int | None:
+    """Stamp [ns] of the first transform of a CDR ``tf2_msgs/TFMessage`` (the sequence
+    length, uint32, then the first ``TransformStamped``'s header), None when it is empty."""
+    fmt = _LE if data[1] == 1 else _BE
+    (n,) = (struct.unpack_from("<I" if data[1] == 1 else ">I", data, 4))
+    if n == 0:
+        return None
+    sec, nsec = fmt.unpack_from(data, 8)
+    return sec * 1_000_000_000 + nsec
+
+
 def deserialize(data: bytes | memoryview, msgtype: str) -> Any:
     """Decode CDR bytes into a rosbags message object (attribute access like ROS)."""
     return typestore().deserialize_cdr(bytes(data), msgtype)
@@ -211,12 +228,21 @@ def message_class(msgtype: str) -> Any:
 
 # ---------------------------------------------------------------------------- writer
 class BagWriter:
-    """Write an MCAP rosbag2 bag (version 9).
+    """Write an MCAP rosbag2 bag (version 9), chunk-compressed, that survives a full disk.
 
     Parameters
     ----------
     path : str or Path
         Bag directory; must not exist (a bag is never overwritten).
+    compression : {"zstd", "lz4", "none"}
+        MCAP chunk compression (:mod:`rins_tools.bag_storage`).
+
+    Raises
+    ------
+    BagWriteError
+        From any write (and :meth:`flush`) once a write failed: the disk is full, or any
+        other ``OSError``. :meth:`close` then still closes the bag, complete up to its last
+        whole chunk (see :mod:`rins_tools.bag_storage`).
 
     Examples
     --------
@@ -224,18 +250,43 @@ class BagWriter:
     ...     w.write_raw("/rins/imu/data_raw", t_ns, cdr_bytes)
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, compression: str = S.DEFAULT_COMPRESSION) -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         self.path = Path(path)
+        if compression not in S.COMPRESSIONS:
+            raise UserError(f"--compression: {compression!r} is not allowed; allowed: "
+                            + ", ".join(S.COMPRESSIONS))
         if self.path.exists():
             raise UserError(f"bag directory {str(self.path)!r} already exists; "
                             "choose another --bag DIR (a bag is never overwritten)")
+        self.compression = compression
         self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
         self._writer.open()
+        self._durability = S.install(self._writer, self.path, compression)
         self._conns: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
         self._closed = False
+        try:
+            S.make_reserve(self.path)
+        except OSError as exc:                 # no room even for the reserve: an empty bag
+            self._durability.failed = S.BagWriteError(self.path, exc)
+            self._closed = True
+            try:
+                S.finish_after_failure(self._writer, self._durability)
+            except OSError:
+                pass
+            raise self._durability.failed from None
+
+    @property
+    def failed(self) -> S.BagWriteError | None:
+        """The write error that stopped this bag, or None."""
+        return self._durability.failed
+
+    @property
+    def last_good_end_ns(self) -> int:
+        """Newest message stamp in a chunk that reached the disk (-1: none yet)."""
+        return self._durability.last_good_end_ns
 
     def add_topic(self, topic: str, msgtype: str | None = None,
                   qos: QosSpec | None = None) -> None:
@@ -253,6 +304,8 @@ class BagWriter:
 
     def write_raw(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
         """Write serialized CDR ``data`` of ``topic`` at bag time ``t_ns``."""
+        if self._durability.failed is not None:
+            raise self._durability.failed
         conn = self._conns.get(topic)
         if conn is None:
             self.add_topic(topic)
@@ -273,14 +326,36 @@ class BagWriter:
         storage = self._writer.storage
         if storage is not None and storage.chunk.bio.tell():
             storage.close_chunk()
-        if storage is not None:
-            storage.bio.flush()
+
+    def recorded(self) -> dict[str, int]:
+        """Messages per topic that are in the bag (on disk, or pending in whole)."""
+        return {t: self._writer.counts[c.id] for t, c in self._conns.items()}
 
     def close(self) -> None:
-        """Finish the MCAP file (index, summary) and write ``metadata.yaml``."""
-        if not self._closed:
-            self._closed = True
+        """Finish the MCAP file (index, summary) and write ``metadata.yaml``; after a
+        failed write, the bag as it was up to its last whole chunk."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._durability.failed is None:
+            try:
+                self.flush()
+            except S.BagWriteError:
+                pass
+        if self._durability.failed is not None:
+            self.counts = self.recorded()
+            S.finish_after_failure(self._writer, self._durability)
+            return
+        end = self._writer.storage.bio.tell()
+        try:
             self._writer.close()
+        except OSError as exc:                 # no room for the summary: use the reserve
+            self._durability.failed = S.BagWriteError(self.path, exc)
+            self._writer.storage.bio.truncate(end)
+            self._writer.storage.bio.seek(end)
+            S.finish_after_failure(self._writer, self._durability)
+            raise self._durability.failed from None
+        S.drop_reserve(self.path)
 
     def __enter__(self) -> BagWriter:
         return self
@@ -489,6 +564,7 @@ def recover(path: str | Path) -> dict[str, int]:
     tmp = p.with_name(p.name + ".recovering")
     if tmp.exists():
         raise UserError(f"cannot recover {str(p)!r}: {str(tmp)!r} is in the way")
+    S.drop_reserve(p)                  # the dead writer's: its room is the recovery's
     writer = BagWriter(tmp)
     try:
         counts = _copy_complete_records(files[0], writer)
@@ -558,4 +634,5 @@ def _add_recovered_topic(writer: BagWriter, ch: Any, schemas: Mapping[int, Any])
 __all__: Sequence[str] = [
     "BagWriter", "Bag", "TopicInfo", "TopicSpec", "QosSpec", "TOPICS", "NOT_RECORDED",
     "SAMPLE_QOS", "LATCHED_QOS", "CLOCK_QOS", "ACK_QOS", "DIAGNOSTICS_QOS", "typestore",
-    "msg_dir", "cdr_stamp_ns", "has_stamp", "deserialize", "serialize", "message_class", "recover"]
+    "msg_dir", "cdr_stamp_ns", "has_stamp", "deserialize", "serialize", "message_class", "recover",
+    "BagWriteError", "tf_stamp_ns"]

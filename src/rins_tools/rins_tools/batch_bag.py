@@ -88,9 +88,10 @@ class OutputBag:
     /rins/gimbal/state.
     """
 
-    def __init__(self, path: str | Path, scenario: Scenario, error_model: Mapping[str, Any]):
+    def __init__(self, path: str | Path, scenario: Scenario, error_model: Mapping[str, Any],
+                 compression: str = "zstd"):
         self.scenario = scenario
-        self.writer = BagWriter(path)
+        self.writer = BagWriter(path, compression)
         self.site = scenario.site
         # the INS node's covariance source, built the same way from the same scenario
         tracker = CovarianceTracker.from_scenario(scenario)

@@ -10,10 +10,14 @@ What a ``cmd_<name>(args)`` receives (``argparse.Namespace``):
 * scenario options (run, batch, analyze): ``args.scenario`` (str | None),
   ``args.duration`` (str | None, unparsed), ``args.overrides`` (list of "KEY=VALUE");
 * run: ``args.speed`` (str | None: a number or "max"), ``args.bag``, ``args.no_record``,
-  ``args.json``;  batch: ``args.json``, ``args.out``;
+  ``args.compression``, ``args.foxglove`` (str | None, unparsed), ``args.json``;
+  batch: ``args.json``, ``args.out``, ``args.compression``;
 * replay: ``args.bag`` (the input BAG), ``args.speed``, ``args.overrides``,
-  ``args.out_bag`` (its ``--bag DIR``), ``args.json``;
+  ``args.out_bag`` (its ``--bag DIR``), ``args.compression``, ``args.json``;
 * analyze: ``args.out``;  report: ``args.bag``, ``args.out``, ``args.json``;
+* montecarlo: ``args.runs``, ``args.seed`` (int | None), ``args.workers`` (int | None),
+  ``args.scheduler``, ``args.out``, ``args.resume``, ``args.json``; sweep: the same plus
+  ``args.vary`` (list of str);
 * every command: ``args.command``, ``args.extra`` (unknown options; only ``test`` gets any)
   and ``args.options``, the :class:`rins_common.options.RuntimeOptions` that :func:`main`
   read from the environment once (a bad value is exit 2 before the command runs).
@@ -65,6 +69,12 @@ def _add_json(parser: argparse.ArgumentParser) -> None:
                         help="also write the summary as JSON to FILE")
 
 
+def _add_compression(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--compression", metavar="zstd|lz4|none", default="zstd",
+                        help="MCAP chunk compression of the bag (default zstd: about 10x smaller "
+                             "than none; every MCAP reader decompresses it)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The complete argument parser (also used by the tests and the README)."""
     parser = argparse.ArgumentParser(
@@ -73,8 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "Sets itself up on first use (virtual environment, wheels, colcon build).",
         epilog=EPILOG)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for add in (_add_run, _add_batch, _add_replay, _add_analyze, _add_report, _add_scenarios,
-                _add_test):
+    for add in (_add_run, _add_batch, _add_replay, _add_analyze, _add_report, _add_montecarlo,
+                _add_sweep, _add_scenarios, _add_test):
         add(sub)
     return parser
 
@@ -90,6 +100,10 @@ def _add_run(sub: _Subparsers) -> None:
     p.add_argument("--bag", metavar="DIR", default=None,
                    help="bag directory to write (must not exist; default: bags/<scenario>-<time>)")
     p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    _add_compression(p)
+    p.add_argument("--foxglove", metavar="[HOST:]PORT", default=None,
+                   help="serve the run's topics live over the Foxglove WebSocket protocol on "
+                        "HOST:PORT (default host 127.0.0.1; 0.0.0.0 for every interface)")
     _add_json(p)
 
 
@@ -101,6 +115,7 @@ def _add_batch(sub: _Subparsers) -> None:
     _add_scenario_options(p)
     _add_json(p)
     p.add_argument("--out", metavar="DIR", default=None, help="write plots and data to DIR")
+    _add_compression(p)
 
 
 def _add_replay(sub: _Subparsers) -> None:
@@ -114,6 +129,7 @@ def _add_replay(sub: _Subparsers) -> None:
                    dest="overrides", help="override an INS key, VALUE parsed as YAML (repeatable)")
     p.add_argument("--bag", metavar="DIR", default=None, dest="out_bag",
                    help="record the replay to this bag directory (must not exist)")
+    _add_compression(p)
     _add_json(p)
 
 
@@ -133,6 +149,32 @@ def _add_report(sub: _Subparsers) -> None:
     p.add_argument("bag", metavar="BAG", help="bag directory")
     p.add_argument("--out", metavar="DIR", default=None, help="directory for the plots")
     _add_json(p)
+
+
+def _add_montecarlo(sub: _Subparsers) -> None:
+    from .commands import montecarlo  # light module: argparse, os, rins_common.errors only
+    p = sub.add_parser("montecarlo", help="N runs with independent seeds on Dask: statistics "
+                       "beside the INS's own covariance",
+                       description="Run the scenario N times through the batch engine, run i "
+                                   "with imu.seed derived from --seed and i, on an embedded "
+                                   "local Dask cluster (--workers K) or an existing one "
+                                   "(--scheduler ADDRESS); stream the results to --out DIR as "
+                                   "Parquet; print radial percentiles and north/east 1-sigma "
+                                   "at checkpoints beside the INS covariance "
+                                   "(docs/montecarlo.md).", epilog=EPILOG)
+    _add_scenario_options(p)
+    montecarlo.add_arguments(p)
+
+
+def _add_sweep(sub: _Subparsers) -> None:
+    from .commands import sweep
+    p = sub.add_parser("sweep", help="a grid of scenario keys (--vary), N Monte Carlo runs per "
+                       "point", description="Run --runs N Monte Carlo runs at every point of the "
+                       "grid of --vary KEY=V1,V2,... (values parsed as YAML, lists in brackets; "
+                       "several --vary make a grid) on Dask; the summary has one montecarlo "
+                       "summary per point (docs/montecarlo.md).", epilog=EPILOG)
+    _add_scenario_options(p)
+    sweep.add_arguments(p)
 
 
 def _add_scenarios(sub: _Subparsers) -> None:
@@ -211,6 +253,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UserError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:               # writing an output failed (a full disk, ...)
+        from .bag_storage import BagWriteError
+
+        what = exc if isinstance(exc, BagWriteError) else (
+            f"{exc.filename}: {(exc.strerror or str(exc)).lower()}" if exc.filename else exc)
+        print(f"{PROG}: error: {what}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130

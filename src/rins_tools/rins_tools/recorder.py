@@ -3,7 +3,7 @@
 Console script ``recorder`` (``install/rins_tools/lib/rins_tools/recorder``)::
 
     recorder --bag DIR [--scenario-file FILE] [--require TOPIC ...] [--name NAME]
-             [--nice N] [--ros-args ...]
+             [--nice N] [--compression zstd|lz4|none] [--ros-args ...]
 
 * Raw (serialized) subscriptions to every topic of :data:`rins_tools.bag.TOPICS` except
   flow-control traffic, plus any other ``/rins/...`` topic that appears later; the CDR
@@ -19,7 +19,12 @@ Console script ``recorder`` (``install/rins_tools/lib/rins_tools/recorder``)::
   unacknowledged, and on a re-sent ``/clock`` (the same value again: the orchestrator
   misses an ack).
 * The pending chunk is flushed to disk every second (wall), so a bag whose recorder is
-  killed can be recovered up to then (``rins_tools.bag.recover``).
+  killed can be recovered up to then (``rins_tools.bag.recover``). Chunks are compressed
+  (``--compression``, zstd by default).
+* A write that fails (the disk is full, or any other OS error) stops the recording at
+  once: the bag is closed complete up to its last whole chunk (``rins_tools.bag_storage``),
+  one line says ``recorder: error: writing DIR: <reason> at t=<s> s (<n> IMU samples
+  recorded)`` and the exit status is :data:`EXIT_WRITE_ERROR`.
 * ``--nice N``: lower its own CPU priority by N. The orchestrator passes
   :data:`PACED_NICE` at a paced ``--speed``: the recorder is not on the path from an IMU
   stamp to the INS output (flow control keeps it lossless however late it runs), so on
@@ -29,7 +34,8 @@ Console script ``recorder`` (``install/rins_tools/lib/rins_tools/recorder``)::
   publisher does not stop it: it records whatever keeps arriving.
 
 Exit status: 0 bag closed; 2 bad arguments (e.g. the bag directory exists); 1 the bag
-could not be written.
+could not be written; :data:`EXIT_WRITE_ERROR` (3) a write failed, the bag was closed
+up to the failure.
 """
 from __future__ import annotations
 
@@ -61,6 +67,8 @@ DISCOVER_PERIOD_S = 1.0
 #: ``--nice`` the orchestrator gives the recorder at a paced ``--speed`` (not at max,
 #: where it is as much on the critical path as any node).
 PACED_NICE = 10
+#: Exit status after a failed write (the orchestrator turns it into its one-line error).
+EXIT_WRITE_ERROR = 3
 
 
 def ros_message_class(msgtype: str) -> Any:
@@ -88,14 +96,15 @@ class Recorder:
 
     def __init__(self, context: Any, bag_dir: Path, scenario_yaml: str | None,
                  require: Sequence[str] = (), name: str = NODE_NAME,
-                 custom: dict[str, str] | None = None) -> None:
+                 custom: dict[str, str] | None = None,
+                 compression: str = B.S.DEFAULT_COMPRESSION) -> None:
         from rclpy.node import Node
 
         from rins_msgs.msg import FlowAck
 
         self._FlowAck = FlowAck
         self.name = name
-        self.writer = B.BagWriter(bag_dir)
+        self.writer = B.BagWriter(bag_dir, compression)
         self.custom = dict(custom or {})
         self.node = Node(name, context=context)
         self.log = self.node.get_logger()
@@ -167,6 +176,13 @@ class Recorder:
                 if self.imu_count and (self.since_ack or repeat):
                     self.ack()
             return on_clock
+        if msgtype == "tf2_msgs/msg/TFMessage":
+            def on_tf(data: bytes) -> None:
+                t_ns = B.tf_stamp_ns(data)
+                write(topic, self.clock_ns if t_ns is None else t_ns, data)
+                self.messages += 1
+                self.last_rx_wall = time.monotonic()
+            return on_tf
         if B.has_stamp(msgtype):
             def on_stamped(data: bytes) -> None:
                 write(topic, B.cdr_stamp_ns(data), data)
@@ -227,6 +243,8 @@ def _parse(argv: Sequence[str]) -> argparse.Namespace:
                    help="lower the recorder's CPU priority by N (0-19; default 0)")
     p.add_argument("--custom", action="append", default=[], metavar="KEY=VALUE",
                    help="custom_data entry of metadata.yaml (repeatable)")
+    p.add_argument("--compression", default=B.S.DEFAULT_COMPRESSION, choices=B.S.COMPRESSIONS,
+                   help="MCAP chunk compression (default %(default)s)")
     return p.parse_args(list(argv))
 
 
@@ -268,16 +286,39 @@ def main(args: Sequence[str] | None = None) -> int:
     try:
         try:
             rec = Recorder(context, Path(opts.bag), scenario_yaml, opts.require, opts.name,
-                           custom)
+                           custom, opts.compression)
         except UserError as exc:
             print(f"recorder: {exc}", file=sys.stderr)
             return 2
+        except B.BagWriteError as exc:
+            print(f"recorder: error: {exc} at t=0.0 s (0 IMU samples recorded)",
+                  file=sys.stderr)
+            return EXIT_WRITE_ERROR
         freeze_heap()
         return _run(rec, context, stop, options.executor)
     finally:
         if rec is not None:
             rec.node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _close(rec: Recorder, status: int) -> int:
+    """Close the bag (after a failed write: up to its last whole chunk); the exit status."""
+    try:
+        rec.close()
+    except B.BagWriteError:
+        status = EXIT_WRITE_ERROR          # no room even for the summary; said below
+    except Exception as exc:
+        print(f"recorder: cannot close the bag: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    failed = rec.writer.failed
+    if failed is not None:
+        imu = rec.writer.counts.get(T.IMU_RAW, 0)
+        t_s = max(rec.writer.last_good_end_ns, 0) / 1e9
+        print(f"recorder: error: {failed} at t={t_s:.1f} s ({imu} IMU samples recorded)",
+              file=sys.stderr, flush=True)
+        return EXIT_WRITE_ERROR
+    return status
 
 
 def _run(rec: Recorder, context: Any, stop: dict[str, int], executor_kind: str) -> int:
@@ -292,6 +333,8 @@ def _run(rec: Recorder, context: Any, stop: dict[str, int], executor_kind: str) 
     try:
         while not stop["signal"]:
             executor.spin_once(timeout_sec=0.05)
+            if rec.writer.failed is not None:   # raised in a callback the executor caught
+                raise rec.writer.failed
             now = time.monotonic()
             if rec.imu_count == 0 and now >= next_ready:
                 missing = rec.matched()
@@ -315,17 +358,14 @@ def _run(rec: Recorder, context: Any, stop: dict[str, int], executor_kind: str) 
             executor.spin_once(timeout_sec=0.02)
         if rec.imu_count:
             rec.ack()
+    except B.BagWriteError:
+        status = EXIT_WRITE_ERROR
     except Exception as exc:
         print(f"recorder: recording failed: {type(exc).__name__}: {exc}", file=sys.stderr)
         status = 1
     finally:
         executor.shutdown(timeout_sec=0.5)
-        try:
-            rec.close()
-        except Exception as exc:
-            print(f"recorder: cannot close the bag: {type(exc).__name__}: {exc}",
-                  file=sys.stderr)
-            status = 1
+        status = _close(rec, status)
     total = sum(rec.writer.counts.values())
     print(f"recorder: wrote {total} messages ({rec.imu_count} IMU) to {rec.writer.path}",
           file=sys.stderr, flush=True)

@@ -8,6 +8,7 @@ from pathlib import Path
 from rins_common.errors import UserError
 
 from .. import summary as _summary
+from ..bag_storage import DEFAULT_COMPRESSION, BagWriteError, check_compression
 from ..batch import BatchEngine, ProgressBar, simulate
 from ..scenario import load_scenario
 
@@ -23,6 +24,7 @@ def error_series(errors) -> _summary.ErrorSeries:
 
 def cmd_batch(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides, args.duration)
+    compression = check_compression(getattr(args, "compression", DEFAULT_COMPRESSION))
     _summary.check_json_target(args.json)
     out = Path(args.out) if args.out else None
     if out is not None and out.exists():
@@ -33,11 +35,18 @@ def cmd_batch(args: argparse.Namespace) -> int:
     on_chunk = None
     if out is not None:
         from ..batch_bag import OutputBag
-        writer = OutputBag(out, scenario, engine.imu.error_model_fields())
+        writer = OutputBag(out, scenario, engine.imu.error_model_fields(), compression)
         on_chunk = writer.write_chunk
     bar = ProgressBar(f"batch {scenario.name}")
     try:
         result = simulate(scenario, on_chunk=on_chunk, progress=bar, engine=engine)
+    except BagWriteError as exc:
+        bar.close()
+        writer.close()                 # complete up to its last whole chunk
+        t_s = max(writer.writer.last_good_end_ns, 0) / 1e9
+        print(f"rins: error: {exc} at t={t_s:.1f} s (the bag is readable up to there)",
+              file=sys.stderr)
+        return 1
     finally:
         bar.close()
         if writer is not None:

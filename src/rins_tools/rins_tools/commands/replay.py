@@ -45,13 +45,17 @@ def replay_scenario(stored_yaml: str | None, bag_path: str, sets: list[str]) -> 
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from rins_common import topics as T
+
     from .. import bag as B
+    from ..bag_storage import check_compression, check_space
     from ..graph.session import Session, execute, parse_speed, repo_root, resolve_bag_dir
     from ..graph.supervision import INS
     from ..player import Player
     from ..summary import check_json_target
 
     speed = parse_speed(args.speed, None)
+    compression = check_compression(args.compression)
     check_json_target(args.json)
     bag = B.Bag(args.bag)
     scn = replay_scenario(bag.scenario_yaml(), args.bag, list(args.overrides))
@@ -59,9 +63,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     out = resolve_bag_dir(args.out_bag, f"{scn.name}-replay", repo_root(args.options))
     if out.resolve() == bag.path.resolve():
         raise UserError("--bag: the replay cannot be recorded into the bag it replays")
+    check_space(out, player.n_imu, bag.count(T.INS_FIX), compression)
     session = Session(mode="replay", scenario=scn, end_ns=player.end_ns,
                       last_imu_ns=player.last_imu_ns, n_imu=player.n_imu, speed=speed,
-                      bag_dir=out, json_path=args.json, roles=(INS,), player=player)
+                      bag_dir=out, json_path=args.json, roles=(INS,), player=player,
+                      compression=compression)
     try:
         return execute(session, args.options)
     finally:

@@ -66,12 +66,14 @@ def close_bag(bag_dir: Path, work: Path, log_dir: Path) -> bool:
             print(f"rins: cannot recover the bag {bag_dir}: {exc}", file=sys.stderr)
     bag_ok = (bag_dir / "metadata.yaml").exists()
     if bag_dir.exists():
-        dest = bag_dir / "logs"
-        dest.mkdir(exist_ok=True)
-        for f in log_dir.glob("*.log"):
-            shutil.copy2(f, dest / f.name)
-        for f in work.glob("*.yaml"):
-            shutil.copy2(f, dest / f.name)
+        try:
+            dest = bag_dir / "logs"
+            dest.mkdir(exist_ok=True)
+            for f in [*log_dir.glob("*.log"), *work.glob("*.yaml")]:
+                shutil.copy2(f, dest / f.name)
+        except OSError as exc:          # e.g. the disk the bag filled: the bag still counts
+            print(f"rins: the logs were not copied into {bag_dir} ({exc.strerror or exc})",
+                  file=sys.stderr)
     return bag_ok
 
 
@@ -107,7 +109,11 @@ def _summary(s: Session, o: Outcome, errors: ErrorSeries, fix: int, lost: int,
 def _write_into_bag(s: Session, summary: dict[str, Any]) -> None:
     """``summary.json`` and (unless switched off) the report plots into the bag."""
     bag_dir: Path = s.bag_dir  # type: ignore[assignment]
-    write_json(summary, bag_dir / "summary.json")
+    try:
+        write_json(summary, bag_dir / "summary.json")
+    except UserError as exc:                # the disk the bag filled, say
+        print(f"rins: summary.json not written into the bag: {exc}", file=sys.stderr)
+        return
     if not s.report:
         return
     try:

@@ -14,6 +14,7 @@ everything stops as at the end; a second signal kills at once.
 """
 from __future__ import annotations
 
+import re
 import signal
 import sys
 import time
@@ -23,9 +24,11 @@ from pathlib import Path
 from typing import Any
 
 from rins_common import topics as T
+from rins_common.timing import sample_index
 from rins_common.units import NS
 
 from .. import bag as B
+from ..recorder import EXIT_WRITE_ERROR
 from ..summary import NavErrorRow
 from .flow import FlowControl
 from .supervision import (
@@ -39,6 +42,10 @@ from .supervision import (
     start_children,
     stop_in_order,
 )
+
+#: The recorder's line after a failed write (see rins_tools.recorder).
+_WRITE_ERROR = re.compile(r"recorder: error: (?P<what>writing .+?) at t=(?P<t>[0-9.]+) s "
+                          r"\((?P<n>\d+) IMU samples recorded\)")
 
 #: Wall seconds allowed for every node to start and connect.
 READY_TIMEOUT_S = 90.0
@@ -160,11 +167,24 @@ class Graph:
         o = self.outcome
         o.status = "failed"
         o.failed_node = c.name
+        o.recorder_died = c.spec is RECORDER
+        if o.recorder_died and c.poll() == EXIT_WRITE_ERROR:
+            o.reason = self._write_error(c)
+            return
         o.reason = (f"node '{c.name}' ({c.spec.executable}) stopped unexpectedly "
                     f"({describe_exit(c.poll())}) at simulated t = "
                     f"{max(self.flow.clock_ns, 0) / NS:.3f} s")
         o.log_tail = c.tail()
-        o.recorder_died = c.spec is RECORDER
+
+    def _write_error(self, c: Child) -> str:
+        """The recorder's one line about a failed write, with the run's IMU total: ``writing
+        DIR: no space left on device at t=... s (N of M IMU samples recorded)``."""
+        total = sample_index(self.flow.rate, self.flow.last_imu_ns)
+        for line in reversed(c.tail()):
+            m = _WRITE_ERROR.search(line)
+            if m:
+                return f"{m['what']} at t={m['t']} s ({m['n']} of {total} IMU samples recorded)"
+        return f"the recorder could not write the bag ({describe_exit(c.poll())})"
 
     def _interrupted(self, signals: Signals) -> bool:
         if not signals.received:

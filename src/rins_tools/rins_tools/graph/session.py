@@ -124,6 +124,10 @@ class Session:
         In-process producer (replay).
     report : bool
         Write the report plots into the bag.
+    compression : str
+        MCAP chunk compression of the bag (``zstd``, ``lz4``, ``none``).
+    foxglove : tuple of (str, int) or None
+        Serve the run's topics to Foxglove on ``(host, port)`` (``--foxglove``).
     """
 
     mode: str
@@ -137,6 +141,8 @@ class Session:
     roles: Sequence[NodeSpec]
     player: Any = None
     report: bool = True
+    compression: str = "zstd"
+    foxglove: tuple[str, int] | None = None
 
 
 # ---------------------------------------------------------------------------- the run
@@ -209,7 +215,8 @@ def _children(s: Session, work: Path, scenario_yaml: str) -> list[tuple[NodeSpec
 def _recorder_args(s: Session, work: Path) -> list[str]:
     required = RUN_REQUIRED if s.player is None else s.player.required_topics()
     args = ["--bag", str(s.bag_dir), "--scenario-file", str(work / "scenario.yaml"),
-            "--custom", f"rins.mode={s.mode}", "--custom", f"rins.scenario={s.scenario.name}"]
+            "--custom", f"rins.mode={s.mode}", "--custom", f"rins.scenario={s.scenario.name}",
+            "--compression", s.compression]
     for t in required:
         args += ["--require", t]
     if s.speed is not None:
