@@ -24,7 +24,8 @@ CONSOLE_SCRIPTS = {
     "rins_imu_sim": {"imu_sim_node": "rins_imu_sim.node:main"},
     "rins_ins": {"ins_node": "rins_ins.node:main"},
     "rins_tools": {"recorder": "rins_tools.recorder:main", "player": "rins_tools.player:main",
-                   "rins": "rins_tools.cli:main", "emulated_ins": "rins_tools.emulated_ins:main"},
+                   "rins": "rins_tools.cli:main", "emulated_ins": "rins_tools.emulated_ins:main",
+                   "foxglove_bridge": "rins_tools.foxglove_bridge:main"},
 }
 EMAIL = re.compile(r"^[A-Za-z0-9._%+-]+@[A-Za-z0-9-]+(\.[A-Za-z0-9-]+)*\.[A-Za-z]{2,}$")
 

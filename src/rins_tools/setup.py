@@ -27,6 +27,7 @@ setup(
             'player = rins_tools.player:main',
             'rins = rins_tools.cli:main',
             'emulated_ins = rins_tools.emulated_ins:main',
+            'foxglove_bridge = rins_tools.foxglove_bridge:main',
         ],
     },
 )

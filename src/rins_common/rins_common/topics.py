@@ -41,10 +41,11 @@ ROBOT_DESCRIPTION = "/robot_description"
 #: Frames.
 FRAME_VEHICLE = "base_link"
 FRAME_IMU = "rins_imu"
-FRAME_NAV = "enu"
-#: /tf frames: the local-level ENU frame at the start point (REP-105 ``map``), the ECEF
-#: ``earth`` above it, the gimbal's outer ring, and the INS's own estimate of base_link.
+#: /tf frames: the local-level ENU frame fixed at the start point (REP-105 ``map``; the
+#: frame of the odometry topics too), the ECEF ``earth`` above it, the gimbal's outer
+#: ring, and the INS's own estimate of base_link.
 FRAME_MAP = "map"
+FRAME_NAV = FRAME_MAP
 FRAME_EARTH = "earth"
 FRAME_OUTER = "rins_outer"
 FRAME_INS_VEHICLE = "rins_ins/base_link"

@@ -26,7 +26,7 @@ Topics (QoS from :mod:`rins_common.topics`):
   acceleration covariance ``diag(VRW^2 / dt)`` [m^2/s^4] (the white noise of one sample);
 * ``/rins/truth/fix`` (sensor_msgs/NavSatFix, frame ``base_link``: the site, WGS-84
   ellipsoid height, exact so covariance 0 of type KNOWN) and ``/rins/truth/odom``
-  (nav_msgs/Odometry, frame ``enu`` with its origin at the site, child ``base_link``:
+  (nav_msgs/Odometry, frame ``map`` (ENU) with its origin at the site, child ``base_link``:
   position 0, attitude ``rot_n_vehicle``, twist 0) at ``output_rate_hz``, stamped
   ``t_j = round(j * 1e9 / output_rate_hz)``, j >= 1;
 * ``/rins/imu/temperature`` (sensor_msgs/Temperature [degC], frame ``rins_imu``) at

@@ -146,7 +146,7 @@ def test_flow_control_stamps_and_increments(ctx):
         assert_array_equal([header_stamp_ns(m) for m in msgs], t_out)
     assert {(m.latitude, m.longitude, m.altitude) for m in probe.fix} == {(-33.9, 18.4, 30.0)}
     assert probe.fix[0].header.frame_id == "base_link"
-    assert (probe.odom[0].header.frame_id, probe.odom[0].child_frame_id) == ("enu", "base_link")
+    assert (probe.odom[0].header.frame_id, probe.odom[0].child_frame_id) == ("map", "base_link")
     assert probe.odom[0].pose.pose.orientation.w == 1.0
     cfg = ImuConfig.from_dict(IMU_CONFIG)
     assert_allclose([m.temperature for m in probe.temp],

@@ -14,7 +14,7 @@ Conventions
 * ``/rins/ins/fix``: NavSatFix in base_link; latitude/longitude in degrees,
   altitude = height above the WGS-84 ellipsoid; ENU position covariance [m^2]
   when a covariance source gives one, else ``COVARIANCE_TYPE_UNKNOWN`` and zeros.
-* ``/rins/ins/odom``: frame ``enu`` (the local-level frame with its origin at the
+* ``/rins/ins/odom``: frame ``map`` (the local-level ENU frame with its origin at the
   site), child ``base_link``; pose position = (east, north, up) offset of the
   solution from the site [m], orientation ``rot_n_vehicle``; twist in base_link
   (REP-105 child frame): linear = ``rot_vehicle_n v_n``, angular = the vehicle's

@@ -81,7 +81,7 @@ def test_fix_fields():
 def test_odom_twist_is_in_the_child_frame():
     q = quat_from_axis_angle([0, 0, 1.0], 90.0 * DEG)      # vehicle heading north
     o = odom_fields(0, [1.0, 2.0, 3.0], [0.0, 1.0, 0.0], q, [0.0, 0.0, 0.0])
-    assert o["child_frame_id"] == "base_link" and o["header"]["frame_id"] == "enu"
+    assert o["child_frame_id"] == "base_link" and o["header"]["frame_id"] == "map"
     lin = o["twist"]["twist"]["linear"]
     assert_allclose([lin["x"], lin["y"], lin["z"]], [1.0, 0.0, 0.0], atol=1e-15)
     assert o["pose"]["pose"]["position"] == {"x": 1.0, "y": 2.0, "z": 3.0}

@@ -11,7 +11,7 @@ uint16 STATUS_CLOCK_JUMP=32      # simulated time jumped (e.g. /clock reset)
 uint16 STATUS_NO_TRUTH=64        # no truth available for this stamp; errors are not valid
 
 # stamp: time of the navigation solution (simulated time). frame_id: the local-level ENU
-# navigation frame of the solution (e.g. "enu").
+# navigation frame of the solution (e.g. "map": ENU at the site).
 std_msgs/Header header
 
 # Bitwise OR of the STATUS_* flags above.

@@ -16,6 +16,7 @@ DEFAULT_SPEED = None
 
 def cmd_run(args: argparse.Namespace) -> int:
     from ..bag_storage import check_compression, check_space
+    from ..foxglove_bridge import parse_address
     from ..graph.session import Session, execute, parse_speed, repo_root, resolve_bag_dir
     from ..graph.supervision import IMU, INS, TURNTABLE
     from ..scenario import load_scenario
@@ -24,6 +25,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     scn = load_scenario(args.scenario, args.overrides, args.duration)
     speed = parse_speed(args.speed, DEFAULT_SPEED)
     compression = check_compression(args.compression)
+    foxglove = parse_address(args.foxglove) if args.foxglove else None
     check_json_target(args.json)
     bag_dir = (None if args.no_record
                else resolve_bag_dir(args.bag, scn.name, repo_root(args.options)))
@@ -34,5 +36,5 @@ def cmd_run(args: argparse.Namespace) -> int:
         check_space(bag_dir, n_imu, sample_index(scn.ins.output_rate_hz, end_ns), compression)
     session = Session(mode="run", scenario=scn, end_ns=end_ns, last_imu_ns=last_imu_ns,
                       n_imu=n_imu, speed=speed, bag_dir=bag_dir, json_path=args.json,
-                      roles=(TURNTABLE, IMU, INS), compression=compression)
+                      roles=(TURNTABLE, IMU, INS), compression=compression, foxglove=foxglove)
     return execute(session, args.options)

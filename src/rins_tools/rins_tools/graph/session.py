@@ -32,7 +32,7 @@ from rins_common.units import NS
 from ..recorder import PACED_NICE
 from .flow import FlowControl, flow_window_ns
 from .runtime import Graph, Signals
-from .supervision import IMU, INS, RECORDER, NodeSpec, node_command
+from .supervision import FOXGLOVE, IMU, INS, RECORDER, NodeSpec, node_command
 
 #: Topics the recorder waits to see a publisher on before it acks ready (run).
 RUN_REQUIRED = (T.CLOCK, T.GIMBAL_STATE, T.GIMBAL_JOINTS, T.IMU_RAW, T.TRUTH_FIX,
@@ -209,6 +209,9 @@ def _children(s: Session, work: Path, scenario_yaml: str) -> list[tuple[NodeSpec
     if s.bag_dir is not None:
         s.bag_dir.parent.mkdir(parents=True, exist_ok=True)
         children.append((RECORDER, node_command(RECORDER, _recorder_args(s, work))))
+    if s.foxglove is not None:
+        host, port = s.foxglove
+        children.append((FOXGLOVE, node_command(FOXGLOVE, ["--host", host, "--port", str(port)])))
     return children
 
 
@@ -265,6 +268,10 @@ def _announce(s: Session, domain_id: int, private: bool) -> None:
           file=sys.stderr, flush=True)
     if s.bag_dir is not None:
         print(f"rins: recording to {s.bag_dir}", file=sys.stderr, flush=True)
+    if s.foxglove is not None:
+        print(f"rins: live view for Foxglove on ws://{s.foxglove[0]}:{s.foxglove[1]} "
+              "(Open connection -> Foxglove WebSocket; layout: docs/foxglove-layout.json)",
+              file=sys.stderr, flush=True)
 
 
 __all__ = ["Session", "execute", "parse_speed", "repo_root", "default_bag_dir",

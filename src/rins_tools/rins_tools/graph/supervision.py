@@ -41,7 +41,8 @@ class NodeSpec:
         Console script ``install/<package>/lib/<package>/<executable>``, or
         ``python -m <module>``.
     kind : str
-        ``producer`` or ``consumer`` in the flow-control protocol.
+        ``producer`` or ``consumer`` in the flow-control protocol, or ``viewer`` (outside
+        it: the graph never waits for it).
     """
 
     role: str
@@ -59,6 +60,8 @@ IMU = NodeSpec("imu", "imu_sim", "rins_imu_sim", "imu_sim_node", "rins_imu_sim.n
 INS = NodeSpec("ins", "ins", "rins_tools", "emulated_ins", "rins_tools.emulated_ins", "consumer")
 RECORDER = NodeSpec("recorder", "recorder", "rins_tools", "recorder", "rins_tools.recorder",
                     "consumer")
+FOXGLOVE = NodeSpec("foxglove", "foxglove_bridge", "rins_tools", "foxglove_bridge",
+                    "rins_tools.foxglove_bridge", "viewer")
 
 
 def node_command(spec: NodeSpec, args: Sequence[str] = ()) -> list[str]:
@@ -188,6 +191,7 @@ def stop_in_order(children: Sequence[Child], abort: Callable[[], bool] = lambda:
     recorder last. ``abort()`` true (a second signal): SIGKILL at once."""
     order = ([c for c in children if c.spec.kind == "producer"]
              + [c for c in children if c.spec.kind == "consumer" and c.spec is not RECORDER]
+             + [c for c in children if c.spec.kind == "viewer"]
              + [c for c in children if c.spec is RECORDER])
     first = [c for c in order if c.spec is not RECORDER]
     for c in first:
@@ -207,6 +211,6 @@ def kill_all(children: Sequence[Child]) -> None:
         c.send(signal.SIGKILL)
 
 
-__all__ = ["NodeSpec", "TURNTABLE", "IMU", "INS", "RECORDER", "node_command", "describe_exit",
+__all__ = ["NodeSpec", "TURNTABLE", "IMU", "INS", "RECORDER", "FOXGLOVE", "node_command", "describe_exit",
            "Child", "start_children", "first_unexpected_exit", "stop_in_order", "kill_all",
            "STOP_TIMEOUT_S", "RECORDER_STOP_TIMEOUT_S", "LOG_TAIL_LINES"]
