@@ -181,6 +181,9 @@ def _cycle_pieces(schedule: Schedule, bias_b: NDArray, k_b: NDArray, asym_b: NDA
         if turn and p.accel[i] != 0.0:
             raise ValueError("the closed form needs constant-rate turns; this schedule has "
                              "acceleration-limited turns")
+        if turn and p.inner_ratio[i] != 0.0:
+            raise ValueError("the closed form needs single-axis turns; this schedule has "
+                             "simultaneous two-axis turns")
         a = p.axis_v[i]
         rate = float(p.rate0[i]) if turn else 0.0
         q0 = quat_mul(quat_from_axis_angle(a, p.theta0[i]), p.q_turn0[i])

@@ -21,7 +21,7 @@ from rins_common.timing import sample_times_ns
 from rins_common.units import NS
 from rins_imu_sim.config import NOISE_TERMS, ImuConfig, without_noise
 from rins_imu_sim.model import ImuModel, resolve_constants
-from rins_kinematics.truth import Truth
+from rins_kinematics.two_axis import truth_for
 
 
 def grid_sum(values: NDArray, per_step: int) -> NDArray:
@@ -74,7 +74,7 @@ class TruthSamples:
         self.schedule = schedule
         self.site = site
         self.rate_hz = float(rate_hz)
-        self._truth = Truth(schedule, site)
+        self._truth = truth_for(schedule, site)
         self._last: tuple | None = None
 
     def get(self, k0: int, k1: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:

@@ -99,7 +99,13 @@ class Key:
         return int(value) if integer else float(value)
 
     def validate(self, value: Any, path: str) -> Any:
-        """Return the validated value or raise :class:`UserError` naming ``path``."""
+        """Return the validated value or raise :class:`UserError` naming ``path``.
+
+        A key whose default is ``None`` ("derived from other keys") also takes ``None``
+        (``null`` in YAML: a resolved scenario stores it so).
+        """
+        if value is None and self.default is None:
+            return None
         k = self.kind
         if k == "float":
             return self._number(value, path)

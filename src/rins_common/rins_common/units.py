@@ -36,5 +36,7 @@ MM_S: float = 1e-3
 """m/s per mm/s."""
 NMI: float = 1852.0
 """Metres per international nautical mile."""
+KNOT: float = NMI / HOUR
+"""m/s per knot (one nautical mile per hour)."""
 NS: int = 1_000_000_000
 """Nanoseconds per second (integer: stamps are exact integer nanoseconds)."""

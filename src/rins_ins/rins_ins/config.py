@@ -19,6 +19,10 @@ from rins_common.topics import FLOW_WINDOW_S
 NAV_FRAME_BLOCK = "block"
 #: Un-rotate the increments with the gimbal angles first, then navigate the vehicle.
 NAV_FRAME_VEHICLE = "vehicle"
+#: Geodetic latitude/longitude/ENU mechanization (the default; singular at the poles).
+MECHANIZATION_GEODETIC = "geodetic"
+#: Wander-azimuth mechanization (rins_ins.wander): valid everywhere.
+MECHANIZATION_WANDER = "wander"
 # The ins.vertical modes VERTICAL_HOLD (default) and VERTICAL_FREE are
 # rins_common.conventions' (the analytic error model takes the same modes).
 
@@ -28,6 +32,10 @@ SECTION = Section("ins", (
     Key("nav_frame", NAV_FRAME_BLOCK, "frame the strapdown equations integrate: block (the "
         "rotating IMU block, un-rotated for outputs only) or vehicle (increments un-rotated by "
         "the gimbal angles first)", kind="choice", choices=(NAV_FRAME_BLOCK, NAV_FRAME_VEHICLE)),
+    Key("mechanization", MECHANIZATION_GEODETIC, "strapdown equations: geodetic (latitude, "
+        "longitude, ENU: divides by cos(lat), not for the poles) or wander (wander azimuth: "
+        "valid everywhere, the poles included; docs/navigation.md)", kind="choice",
+        choices=(MECHANIZATION_GEODETIC, MECHANIZATION_WANDER)),
     Key("vertical", VERTICAL_HOLD, "vertical channel: hold (height held to site.height_m, "
         "vertical velocity zero: a moored ship) or free (free-inertial, diverges)",
         kind="choice", choices=(VERTICAL_HOLD, VERTICAL_FREE)),
@@ -61,6 +69,7 @@ class InsConfig:
 
     output_rate_hz: float = 1.0
     nav_frame: str = NAV_FRAME_BLOCK
+    mechanization: str = MECHANIZATION_GEODETIC
     vertical: str = VERTICAL_HOLD
     initial_attitude_error_arcsec: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_velocity_error_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -87,5 +96,6 @@ class InsConfig:
         return self.vertical == VERTICAL_HOLD
 
 
-__all__ = ["SECTION", "InsConfig", "NAV_FRAME_BLOCK", "NAV_FRAME_VEHICLE", "VERTICAL_HOLD",
+__all__ = ["SECTION", "InsConfig", "NAV_FRAME_BLOCK", "NAV_FRAME_VEHICLE",
+           "MECHANIZATION_GEODETIC", "MECHANIZATION_WANDER", "VERTICAL_HOLD",
            "VERTICAL_FREE"]

@@ -46,8 +46,8 @@ from rins_common.rotation import (
 from rins_common.site import Site
 from rins_common.units import NS
 
-from .config import NAV_FRAME_BLOCK, InsConfig
-from .strapdown import NavOutputs, Strapdown, initial_state, output_times_ns
+from .config import MECHANIZATION_WANDER, NAV_FRAME_BLOCK, InsConfig
+from .strapdown import NavOutputs, NavState, Strapdown, initial_state, output_times_ns
 
 #: Gimbal attitudes: an (N, 4) array of ``rot_vehicle_imu`` at the sample stamps, or a
 #: function of int64 stamps returning (M, 4) (e.g. ``Schedule.rot_vehicle_imu``).
@@ -222,6 +222,9 @@ class Navigator:
         Start time [ns] (0 for a run; the gimbal is at zero then).
     rot_vehicle_imu0 : (4,) array_like
         Gimbal attitude at ``t0_ns``.
+    vehicle0 : NavState, optional
+        The vehicle's true initial state on a moving vehicle (position, ENU velocity,
+        ``rot_n_b`` = base_link -> ENU); default the site at rest.
 
     Notes
     -----
@@ -231,18 +234,20 @@ class Navigator:
     """
 
     def __init__(self, site: Site, config: InsConfig, t0_ns: int = 0,
-                 rot_vehicle_imu0: ArrayLike = IDENTITY):
+                 rot_vehicle_imu0: ArrayLike = IDENTITY, vehicle0: NavState | None = None):
         self.site = site
         self.config = config
+        self.vehicle0 = vehicle0
         self.block = config.nav_frame == NAV_FRAME_BLOCK
-        self.core = Strapdown(initial_state(site, config, rot_vehicle_imu0, t0_ns), config,
-                              height_ref_m=site.height_m)
+        self.core = Strapdown(initial_state(site, config, rot_vehicle_imu0, t0_ns, vehicle0),
+                              config, height_ref_m=site.height_m)
         self._q_prev = quat_normalize(np.asarray(rot_vehicle_imu0, dtype=float))
         self._t_ns = int(t0_ns)
 
     def reset(self, t0_ns: int, rot_vehicle_imu0: ArrayLike = IDENTITY) -> None:
         """Restart from the initial state at ``t0_ns`` (e.g. after a clock jump)."""
-        self.core = Strapdown(initial_state(self.site, self.config, rot_vehicle_imu0, t0_ns),
+        self.core = Strapdown(initial_state(self.site, self.config, rot_vehicle_imu0, t0_ns,
+                                            self.vehicle0),
                               self.config, height_ref_m=self.site.height_m)
         self._q_prev = quat_normalize(np.asarray(rot_vehicle_imu0, dtype=float))
         self._t_ns = int(t0_ns)
@@ -281,6 +286,7 @@ class Navigator:
         else:
             # block mode needs the gimbal only at the output samples
             q_all = None if self.block else quat_normalize(fn(t[1:]))
+        self._gimbal_fn = fn
         o = self._integrate(t, dth, dv, q_all)
         if len(o) == 0:
             # no output stamp in these samples (most calls of the node at 1 Hz outputs):
@@ -297,6 +303,12 @@ class Navigator:
         """The strapdown over the chunk, in the navigated frame, to the output stamps."""
         out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))
         if self.block:
+            if self.config.mechanization == MECHANIZATION_WANDER:
+                # the gimbal's rotation over every sample, for the turn boundaries (W5)
+                q_b = q_all if q_all is not None else quat_normalize(self._gimbal_fn(t[1:]))
+                q_a = np.concatenate([self._q_prev[None, :], q_b[:-1]])
+                r_b, _ = gimbal_interval(q_a, q_b)
+                return self.core.update(t, dth, dv, out_t, gimbal_b=r_b)
             return self.core.update(t, dth, dv, out_t)
         q_a_all = np.concatenate([self._q_prev[None, :], q_all[:-1]])
         dth_v, dv_v = unrotate_increments(dth, dv, q_a_all, q_all)

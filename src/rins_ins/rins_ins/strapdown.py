@@ -53,6 +53,9 @@ height (sea level). ``free`` integrates (S12); it is unstable (the gravity
 gradient ``2 g / R`` gives a divergence time constant ``sqrt(R / 2g)`` of about
 570 s), so free-inertial height is only meaningful for minutes.
 
+``ins.mechanization: wander`` runs the same algorithm in a wander-azimuth frame
+(:mod:`rins_ins.wander`), valid at the poles; the default ``geodetic`` is this kernel.
+
 Outputs: the state at the output stamps (``ins.output_rate_hz``), decimated inside
 the kernel. An output stamp that falls inside a sample interval is interpolated
 linearly (position, velocity) and by normalised linear blend (attitude) between
@@ -81,7 +84,8 @@ from rins_common.site import Site
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import ARCSEC
 
-from .config import InsConfig
+from .config import MECHANIZATION_WANDER, InsConfig
+from .wander import carried_from_geodetic, geodetic_state, wander_kernel
 
 # The records crossing the kernel boundary: numpy structured arrays, read and written by
 # field name on both sides (numba compiles field access to fixed offsets: no cost).
@@ -177,11 +181,13 @@ class NavOutputs:
 
 
 def initial_state(site: Site, config: InsConfig, rot_vehicle_imu0: ArrayLike = IDENTITY,
-                  t0_ns: int = 0) -> NavState:
+                  t0_ns: int = 0, vehicle0: NavState | None = None) -> NavState:
     """Initial state from truth (the moored site) plus the configured initial errors.
 
     Truth: the site's position, zero velocity, ``rot_n_vehicle`` of the site and the
-    gimbal at ``rot_vehicle_imu0`` (identity at t = 0: every schedule starts at zero).
+    gimbal at ``rot_vehicle_imu0`` (identity at t = 0: every schedule starts at zero);
+    on a moving vehicle, ``vehicle0`` instead (its position, velocity and
+    ``rot_n_b = rot_n_vehicle``: what a real INS is initialised with).
 
     Parameters
     ----------
@@ -196,18 +202,25 @@ def initial_state(site: Site, config: InsConfig, rot_vehicle_imu0: ArrayLike = I
         Gimbal attitude at ``t0_ns`` (block mode only).
     t0_ns : int
         Time of the state [ns].
+    vehicle0 : NavState, optional
+        The vehicle's true state at ``t0_ns`` (navigated frame = base_link).
     """
-    rot_n_b = np.asarray(site.rot_n_vehicle, dtype=float)
+    if vehicle0 is None:
+        vehicle0 = NavState(t_ns=int(t0_ns), lat_rad=site.lat_rad, lon_rad=site.lon_rad,
+                            height_m=site.height_m, vel_n=np.zeros(3),
+                            rot_n_b=np.asarray(site.rot_n_vehicle, dtype=float))
+    rot_n_b = np.asarray(vehicle0.rot_n_b, dtype=float)
     if config.nav_frame == "block":
         rot_n_b = quat_mul(rot_n_b, np.asarray(rot_vehicle_imu0, dtype=float))
     psi_n = np.asarray(config.initial_attitude_error_arcsec, dtype=float) * ARCSEC
     rot_n_b = quat_mul(quat_from_rotvec(psi_n), rot_n_b)
     de, dn, du = (float(x) for x in config.initial_position_error_m)
-    rm_h, rn_h = earth.principal_radii(site.lat_rad, site.height_m)
-    lat = site.lat_rad + dn / float(rm_h)
-    lon = site.lon_rad + de / (float(rn_h) * np.cos(site.lat_rad))
-    height = site.height_m + (0.0 if config.hold_height else du)
-    vel = np.asarray(config.initial_velocity_error_m_s, dtype=float).copy()
+    lat0, h0 = vehicle0.lat_rad, vehicle0.height_m
+    rm_h, rn_h = earth.principal_radii(lat0, h0)
+    lat = lat0 + dn / float(rm_h)
+    lon = vehicle0.lon_rad + de / (float(rn_h) * np.cos(lat0))
+    height = h0 + (0.0 if config.hold_height else du)
+    vel = np.asarray(config.initial_velocity_error_m_s, dtype=float) + vehicle0.vel_n
     if config.hold_height:
         vel[2] = 0.0
     return NavState(t_ns=int(t0_ns), lat_rad=float(lat), lon_rad=float(lon),
@@ -429,6 +442,7 @@ class Strapdown:
 
     def __init__(self, state: NavState, config: InsConfig, height_ref_m: float | None = None):
         self.config = config
+        self._wander = config.mechanization == MECHANIZATION_WANDER
         self.height_ref_m = float(state.height_m if height_ref_m is None else height_ref_m)
         self._settings = np.zeros(1, dtype=SETTINGS)
         self._settings["hold_height"] = config.hold_height
@@ -437,9 +451,15 @@ class Strapdown:
 
     def reset(self, state: NavState) -> None:
         """Restart from ``state`` (forgets the previous increments)."""
+        height = self.height_ref_m if self.config.hold_height else state.height_m
+        if self._wander:
+            self._carried = carried_from_geodetic(state.lat_rad, state.lon_rad, height,
+                                                  state.vel_n, state.rot_n_b)
+            self._t_ns = int(state.t_ns)
+            return
         st = np.zeros(1, dtype=CARRIED)
         st["lat_rad"], st["lon_rad"] = state.lat_rad, state.lon_rad
-        st["height_m"] = self.height_ref_m if self.config.hold_height else state.height_m
+        st["height_m"] = height
         st["vel_n"] = state.vel_n
         q = np.asarray(state.rot_n_b, dtype=float)
         st["rot_n_b"] = q / np.linalg.norm(q)
@@ -454,13 +474,18 @@ class Strapdown:
     @property
     def state(self) -> NavState:
         """The current state (a copy)."""
+        if self._wander:
+            lat, lon, h, vel, q = geodetic_state(self._carried)
+            return NavState(t_ns=self._t_ns, lat_rad=lat, lon_rad=lon, height_m=h, vel_n=vel,
+                            rot_n_b=q)
         st = self._carried[0]
         return NavState(t_ns=self._t_ns, lat_rad=float(st["lat_rad"]),
                         lon_rad=float(st["lon_rad"]), height_m=float(st["height_m"]),
                         vel_n=st["vel_n"].copy(), rot_n_b=st["rot_n_b"].copy())
 
     def update(self, t_ns: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike,
-               out_t_ns: ArrayLike | None = None) -> NavOutputs:
+               out_t_ns: ArrayLike | None = None, gimbal_b: ArrayLike | None = None
+               ) -> NavOutputs:
         """Integrate N samples; return the state at the output stamps they cover.
 
         Parameters
@@ -474,6 +499,9 @@ class Strapdown:
         out_t_ns : (M,) int64, optional
             Output stamps; default :func:`output_times_ns` at ``output_rate_hz``.
             Only those in ``(t_ns[0], t_ns[-1]]`` are produced.
+        gimbal_b : (N, 3), optional
+            The gimbal's rotation over each sample in b axes [rad] (from the encoders):
+            ``mechanization: wander`` uses it at turn boundaries (:mod:`rins_ins.wander`).
         """
         t = np.ascontiguousarray(t_ns, dtype=np.int64)
         dth = np.ascontiguousarray(dtheta_b, dtype=float).reshape(-1, 3)
@@ -493,7 +521,12 @@ class Strapdown:
         out = np.empty(len(out_t), dtype=OUTPUT) if len(out_t) else _NO_ROOM
         w = 0
         if n:
-            w = _kernel(t, dth, dv, out_t, self._settings, self._carried, out)
+            if self._wander:
+                gim = _NO_GIMBAL if gimbal_b is None else \
+                    np.ascontiguousarray(gimbal_b, dtype=float).reshape(n, 3)
+                w = wander_kernel(t, dth, dv, out_t, self._settings, self._carried, out, gim)
+            else:
+                w = _kernel(t, dth, dv, out_t, self._settings, self._carried, out)
             self._t_ns = int(t[-1])
         if w == 0:
             return _NO_OUTPUTS
@@ -503,6 +536,9 @@ class Strapdown:
                           lon_rad=o["lon_rad"], height_m=o["height_m"], vel_n=o["vel_n"],
                           rot_n_b=o["rot_n_b"], sample=o["sample"], frac=o["frac"])
 
+
+#: No gimbal rotations given (the wander kernel's one compiled signature).
+_NO_GIMBAL = np.zeros((0, 3))
 
 #: Room for no output (most chunks of the node): shared, and writable, so that the kernel
 #: keeps one compiled signature (nothing is ever written to it).

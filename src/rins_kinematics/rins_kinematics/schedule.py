@@ -80,7 +80,7 @@ JOINT_NAMES: tuple[str, str] = (JOINT_OUTER, JOINT_INNER)
 
 #: Keys of a step mapping (schedule YAML): required ones, then optional ones.
 STEP_KEYS_REQUIRED: tuple[str, ...] = ("axis", "angle_deg", "rate_deg_s", "stop_s")
-STEP_KEYS_OPTIONAL: tuple[str, ...] = ("accel_deg_s2", "label")
+STEP_KEYS_OPTIONAL: tuple[str, ...] = ("accel_deg_s2", "inner_angle_deg", "label")
 
 #: Top-level keys of a schedule YAML file.
 SCHEDULE_KEYS: tuple[str, ...] = ("name", "description", "steps")
@@ -108,6 +108,11 @@ class Step:
         Angular acceleration limit [deg/s^2], > 0; None for constant-rate turns (the paper).
     label : str
         Name of the step (``"1"``..``"16"`` for yuan16).
+    inner_angle_deg : float or None
+        A simultaneous two-axis step: while this step's outer turn (``axis`` ``+E``/``-E``,
+        ``+x``/``-x``) runs, the inner joint turns by this signed joint angle [deg]
+        (right-handed about ``rins_imu`` z), with the same profile scaled, so both end
+        together. None (default): a single-axis step.
     """
 
     axis: str
@@ -116,6 +121,7 @@ class Step:
     stop_s: float = YUAN16_STOP_S
     accel_deg_s2: float | None = None
     label: str = ""
+    inner_angle_deg: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The step as a YAML mapping (what :func:`loads` accepts)."""
@@ -124,6 +130,8 @@ class Step:
                              "stop_s": self.stop_s}
         if self.accel_deg_s2 is not None:
             d["accel_deg_s2"] = self.accel_deg_s2
+        if self.inner_angle_deg is not None:
+            d["inner_angle_deg"] = self.inner_angle_deg
         return d
 
 
@@ -136,6 +144,12 @@ class Pieces:
     turn, and ``rot_vehicle_imu = R(axis_v, theta) * q_turn0 = q_turn0 * R(axis_i, theta)``.
     Stop pieces have ``theta0 = rate0 = accel = 0`` and carry the axis and joint of the
     turn that follows them.
+
+    Simultaneous two-axis turns (``inner_ratio != 0``, outer joint moving): the inner
+    joint turns by ``inner_ratio * theta`` at the same time, so
+    ``rot_vehicle_imu = R(axis_v, theta) * q_turn0 * R(e_z, inner_ratio * theta)``; the
+    turn has no fixed axis in IMU axes and ``axis_i`` is NaN there (an integrator that
+    assumes a fixed axis then fails loudly instead of silently).
     """
 
     start_ns: NDArray   # (P,) int64, offset within the cycle
@@ -152,6 +166,7 @@ class Pieces:
     joint: NDArray      # (P,) OUTER | INNER: the joint that moves
     joint_sign: NDArray  # (P,) +1/-1: d(joint angle)/d(theta)
     joints0: NDArray    # (P, 2) outer, inner joint angles at the start of the turn [rad]
+    inner_ratio: NDArray  # (P,) d(inner joint)/d(theta) of a simultaneous turn, else 0
 
 
 @dataclass(frozen=True)
@@ -325,6 +340,10 @@ class Schedule:
         theta = p.theta0[idx] + p.rate0[idx] * tau + 0.5 * p.accel[idx] * tau * tau
         rate = p.rate0[idx] + p.accel[idx] * tau
         q = quat_mul(quat_from_axis_angle(p.axis_v[idx], theta), p.q_turn0[idx])
+        two = p.inner_ratio[idx] != 0.0
+        if np.any(two):     # simultaneous inner turn, right of the reference attitude
+            k = p.inner_ratio[idx][two]
+            q[two] = quat_mul(q[two], quat_from_axis_angle(AXES["z"], k * theta[two]))
         return theta, rate, q
 
     def state(self, t_ns: ArrayLike) -> GimbalSample:
@@ -342,11 +361,26 @@ class Schedule:
         # the turn axis is fixed in both frames during a turn: in IMU axes it is
         # rot_vehicle_imu^-1 axis_v, constant; at stops the rate is zero.
         omega_vi_i = p.axis_i[idx] * rate[:, None]
+        two = p.inner_ratio[idx] != 0.0
+        if np.any(two):
+            k = p.inner_ratio[idx][two]
+            joints[two, INNER] += k * theta[two]
+            rates[two, INNER] = k * rate[two]
+            omega_vi_i[two] = self.omega_vi_i_two_axis(idx[two], q[two], rate[two])
         off = (t - cycle * self.cycle_ns) if self.cycle_ns else t
         return GimbalSample(
             t_ns=t, cycle=cycle, step=p.step[idx], phase=p.phase[idx],
             time_in_step_s=(off - p.step_start_ns[idx]) / NS, angles_rad=joints,
             rates_rad_s=rates, rot_vehicle_imu=q, omega_vi_i=omega_vi_i)
+
+    def omega_vi_i_two_axis(self, idx: NDArray, q: NDArray, rate: NDArray) -> NDArray:
+        """Rate of the block relative to the vehicle in IMU axes during simultaneous
+        turns, (N, 3) [rad/s]: ``q^-1 axis_v rate + e_z inner_ratio rate`` (the outer
+        axis is fixed in the vehicle, the inner one in the block); ``q`` (N, 4) is
+        ``rot_vehicle_imu`` there."""
+        p = self.pieces
+        outer = quat_rotate(quat_conj(q), p.axis_v[idx]) * rate[:, None]
+        return outer + AXES["z"][None, :] * (p.inner_ratio[idx] * rate)[:, None]
 
     def rot_vehicle_imu(self, t_ns: ArrayLike) -> NDArray:
         """``rot_vehicle_imu`` quaternions (N, 4) at the times ``t_ns``."""
@@ -372,7 +406,7 @@ class Schedule:
         q0 = self.eval_pieces(i0, tau0)[2]
         q1 = self.eval_pieces(i1, tau1)[2]
         q = quat_mul(quat_conj(q0), q1)
-        same = (c0 == c1) & (i0 == i1)
+        same = (c0 == c1) & (i0 == i1) & (self.pieces.inner_ratio[i0] == 0.0)
         if np.any(same):
             p = self.pieces
             k = i0[same]
@@ -414,6 +448,7 @@ class Schedule:
             first, last = turn[0], turn[-1]
             after = p.joints0[first].copy()
             after[p.joint[first]] += p.joint_sign[first] * abs(s.angle_deg) * DEG
+            after[INNER] += (s.inner_angle_deg or 0.0) * DEG
             rows.append({
                 "step": s.label, "axis": s.axis, "angle_deg": s.angle_deg,
                 "joint": JOINT_NAMES[int(p.joint[first])],
@@ -466,10 +501,19 @@ def _validate_step(s: Step | Mapping[str, Any], where: str, i: int) -> Step:
     if d.get("accel_deg_s2") is not None:
         accel = num("accel_deg_s2", lambda v: v > 0.0,
                     "a finite number > 0 [deg/s^2] (omit it for constant-rate turns)")
+    inner = None
+    if d.get("inner_angle_deg") is not None:
+        inner = num("inner_angle_deg", lambda v: v != 0.0 and abs(v) <= MAX_ANGLE_DEG,
+                    f"a finite nonzero joint angle [deg] with |angle| <= {MAX_ANGLE_DEG:g} "
+                    "(omit it for a single-axis step)")
+        if d["axis"][1] not in "Ex":
+            raise UserError(f"{where}: {field}.inner_angle_deg: {inner!r} is not allowed with "
+                            f"axis {d['axis']!r}; a simultaneous two-axis step turns the outer "
+                            "joint (allowed axes: +E, -E, +x, -x)")
     label = d.get("label")
     label = str(i + 1) if label is None or label == "" else str(label)
     return Step(axis=d["axis"], angle_deg=angle, rate_deg_s=rate, stop_s=stop,
-                accel_deg_s2=accel, label=label)
+                accel_deg_s2=accel, label=label, inner_angle_deg=inner)
 
 
 def _compile(steps: Sequence[Step], where: str):
@@ -486,13 +530,15 @@ def _compile(steps: Sequence[Step], where: str):
         rows.append(dict(start_ns=0, end_ns=0, step=0, phase=PHASE_STOP, step_start_ns=0,
                          axis_v=AXES["z"], axis_i=AXES["z"], q_turn0=q, theta0=0.0,
                          rate0=0.0, accel=0.0, joint=INNER, joint_sign=1.0,
-                         joints0=joints.copy()))
+                         joints0=joints.copy(), inner_ratio=0.0))
     for i, s in enumerate(steps):
         axis = _parse_axis(s.axis, f"{where}: steps[{i}].axis")
         if s.angle_deg < 0:  # a negative angle reverses the sense of the axis
             axis = -axis
         joint, sign = _joint_for(axis, q, s, f"{where}: steps[{i}].axis")
         axis_i = quat_rotate(quat_conj(q), axis)
+        angle = abs(s.angle_deg) * DEG
+        ratio = (s.inner_angle_deg or 0.0) * DEG / angle
         # what every piece of the step shares: the turn that follows its stop
         step = dict(step=i + 1, step_start_ns=t, axis_v=axis,
                     axis_i=np.where(np.abs(axis_i) < 1e-15, 0.0, axis_i), q_turn0=q.copy(),
@@ -500,20 +546,25 @@ def _compile(steps: Sequence[Step], where: str):
         stop_ns = _ns(s.stop_s)
         if stop_ns > 0:
             rows.append(dict(step, start_ns=t, end_ns=t + stop_ns, phase=PHASE_STOP,
-                             theta0=0.0, rate0=0.0, accel=0.0))
+                             theta0=0.0, rate0=0.0, accel=0.0, inner_ratio=0.0))
         t += stop_ns
-        angle = abs(s.angle_deg) * DEG
+        if ratio:    # a simultaneous turn has no fixed axis in IMU axes
+            step["axis_i"] = np.full(3, np.nan)
         accel = None if s.accel_deg_s2 is None else s.accel_deg_s2 * DEG
         _, subs = _turn_profile(angle, s.rate_deg_s * DEG, accel)
         theta = 0.0
         for sub_ns, r0, a in subs:
             rows.append(dict(step, start_ns=t, end_ns=t + sub_ns, phase=PHASE_TURN,
-                             theta0=theta, rate0=r0, accel=a))
+                             theta0=theta, rate0=r0, accel=a, inner_ratio=ratio))
             tau = sub_ns / NS
             theta = theta + r0 * tau + 0.5 * a * tau * tau
             t += sub_ns
         # land exactly on the commanded angle (no accumulation of rounding over cycles)
-        q = _snap(quat_mul(quat_from_axis_angle(axis, angle), q))
+        q = quat_mul(quat_from_axis_angle(axis, angle), q)
+        if ratio:
+            q = quat_mul(q, quat_from_axis_angle(AXES["z"], ratio * angle))
+            joints[INNER] += ratio * angle
+        q = _snap(q)
         joints[joint] += sign * angle
     if steps and np.max(np.abs(q - IDENTITY)) > 1e-12:
         # a schedule that does not return to its start attitude would not be periodic:
@@ -592,23 +643,149 @@ def none() -> Schedule:
     return Schedule("none", [])
 
 
+#: Step order of ``yuan16-improved``: yuan16's steps 1-8, then 9-16 swapped in pairs
+#: (the order of PSINS' dual-axis rotation demo), as 1-based yuan16 step numbers.
+YUAN16_IMPROVED_ORDER: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7, 8,
+                                          10, 9, 12, 11, 14, 13, 16, 15)
+#: ``single4``: four-position single-axis indexing about U (signed turn angles, deg).
+SINGLE4_ANGLES_DEG: tuple[float, ...] = (180.0, 180.0, -180.0, -180.0)
+#: ``dual8``: the eight-position dual-axis scheme, yuan16's first half (steps 1-8).
+DUAL8_AXES: tuple[str, ...] = YUAN16_AXES[:8]
+
+
+def _indexed(name: str, axes: Sequence[str], angles: Sequence[float], labels: Sequence[str],
+             rate_deg_s: float, stop_s: float, accel_deg_s2: float | None) -> Schedule:
+    """A built-in stop-then-turn schedule: one step per (axis, angle, label)."""
+    return Schedule.from_steps(name, [
+        Step(axis=a, angle_deg=ang, rate_deg_s=rate_deg_s, stop_s=stop_s,
+             accel_deg_s2=accel_deg_s2, label=lab) for a, ang, lab in zip(axes, angles, labels)],
+        where=f"turntable.sequence {name}")
+
+
+def _joint_moves(schedule: Schedule) -> list[tuple[int, float]]:
+    """``(joint, signed joint angle [deg])`` of each step of a compiled schedule."""
+    p = schedule.pieces
+    out = []
+    for i, s in enumerate(schedule.steps):
+        first = np.flatnonzero((p.step == i + 1) & (p.phase == PHASE_TURN))[0]
+        out.append((int(p.joint[first]), float(p.joint_sign[first]) * abs(s.angle_deg)))
+    return out
+
+
+def _axes_for_joint_moves(moves: Sequence[tuple[int, float]]) -> list[tuple[str, float]]:
+    """``(vehicle axis, signed angle)`` of each joint move, starting at gimbal zero: an outer
+    move is about +E; an inner move about the inner axis ``Rx(outer) e_z`` where it points
+    (outer a multiple of 90 deg, as in every built-in)."""
+    outer = 0.0
+    out = []
+    for joint, angle in moves:
+        if joint == OUTER:
+            out.append(("+E", angle))
+            outer += angle
+            continue
+        c, s = round(math.cos(outer * DEG)), round(math.sin(outer * DEG))
+        axis = {(1, 0): "+U", (-1, 0): "-U", (0, 1): "-N", (0, -1): "+N"}[(c, s)]
+        out.append((axis, angle))
+    return out
+
+
+def yuan16_improved(rate_deg_s: float = YUAN16_RATE_DEG_S, stop_s: float = YUAN16_STOP_S,
+                    accel_deg_s2: float | None = None) -> Schedule:
+    """yuan16 with steps 9-16 in the order 10, 9, 12, 11, 14, 13, 16, 15.
+
+    Each step keeps its *joint move* (which joint, by how much in which sense) from
+    yuan16; only the order of steps 9-16 changes (swapped in pairs, as PSINS' dual-axis
+    demo does), so each joint still turns by 0 net over the cycle. Labels keep yuan16's
+    step numbers; the vehicle axes follow from the gimbal attitude at each step.
+    """
+    moves = _joint_moves(yuan16(rate_deg_s, stop_s, accel_deg_s2))
+    axes = _axes_for_joint_moves([moves[k - 1] for k in YUAN16_IMPROVED_ORDER])
+    # written as yuan16 is: the sense in the axis sign, the angle positive
+    flip = {"+": "-", "-": "+"}
+    axes = [(a if g > 0 else flip[a[0]] + a[1], abs(g)) for a, g in axes]
+    return _indexed("yuan16-improved", [a for a, _ in axes], [g for _, g in axes],
+                    [str(k) for k in YUAN16_IMPROVED_ORDER], rate_deg_s, stop_s, accel_deg_s2)
+
+
+def single4(rate_deg_s: float = YUAN16_RATE_DEG_S, stop_s: float = YUAN16_STOP_S,
+            accel_deg_s2: float | None = None) -> Schedule:
+    """Single-axis four-position indexing about U: +180, +180, -180, -180 deg, each
+    after a stop (inner joint 0 -> 180 -> 360 -> 180 -> 0 deg)."""
+    return _indexed("single4", ["+U"] * 4, SINGLE4_ANGLES_DEG, ["1", "2", "3", "4"],
+                    rate_deg_s, stop_s, accel_deg_s2)
+
+
+def single_continuous(rate_deg_s: float = YUAN16_RATE_DEG_S, stop_s: float = YUAN16_STOP_S,
+                      accel_deg_s2: float | None = None) -> Schedule:
+    """Continuous rotation about U at ``rate_deg_s``, reversing every revolution:
+    +360 deg then -360 deg with no stop (``stop_s`` is not used)."""
+    del stop_s  # continuous: no stops
+    return _indexed("single-continuous", ["+U", "+U"], (360.0, -360.0), ["+rev", "-rev"],
+                    rate_deg_s, 0.0, accel_deg_s2)
+
+
+def dual8(rate_deg_s: float = YUAN16_RATE_DEG_S, stop_s: float = YUAN16_STOP_S,
+          accel_deg_s2: float | None = None) -> Schedule:
+    """The eight-position dual-axis scheme: yuan16's steps 1-8 (+U +E -U -E -E -U +E +U).
+
+    Every stop attitude A, B and the two upside-down ones twice, each axis turned twice
+    in each sense, zero cycle mean attitude in half yuan16's cycle; what it lacks is the
+    reversed half that cancels the first moment (docs/gimbal.md).
+    """
+    return _indexed("dual8", DUAL8_AXES, [YUAN16_ANGLE_DEG] * 8,
+                    [str(i + 1) for i in range(8)], rate_deg_s, stop_s, accel_deg_s2)
+
+
 #: Built-in schedules with one line each (``./rins scenarios``).
 BUILTIN: dict[str, str] = {
     "yuan16": "16-step dual-axis indexing (Yuan 2012 / Kim 2018): 180 deg turns about U and E, "
               "30 s stops, 12 deg/s, 720 s cycle",
     "none": "no rotation: the IMU block is held at gimbal zero (attitude A)",
+    "yuan16-improved": "yuan16 with steps 9-16 reordered 10,9,12,11,14,13,16,15 (PSINS' "
+                       "dual-axis demo), 720 s cycle",
+    "single4": "single-axis four-position indexing about U: +180, +180, -180, -180 deg with "
+               "stops, 180 s cycle",
+    "single-continuous": "continuous rotation about U at turntable.rate_deg_s, reversing "
+                         "every revolution (no stops), 60 s cycle",
+    "dual8": "eight-position dual-axis indexing: yuan16's steps 1-8, 360 s cycle",
+    "dual-continuous": "both axes turning at once: outer 1 rev while inner 2 revs, then both "
+                       "reversed (simultaneous two-axis steps), 60 s cycle",
 }
+
+#: Inner joint revolutions per outer revolution of ``dual-continuous``.
+DUAL_CONTINUOUS_INNER_PER_OUTER: float = 2.0
+
+
+def dual_continuous(rate_deg_s: float = YUAN16_RATE_DEG_S, stop_s: float = YUAN16_STOP_S,
+                    accel_deg_s2: float | None = None) -> Schedule:
+    """Both joints turning at once: the outer joint one revolution at ``rate_deg_s``
+    while the inner joint turns two (twice the rate), then both reversed; no stops
+    (``stop_s`` is not used). Simultaneous two-axis steps (``inner_angle_deg``)."""
+    del stop_s  # continuous: no stops
+    inner = 360.0 * DUAL_CONTINUOUS_INNER_PER_OUTER
+    return Schedule.from_steps("dual-continuous", [
+        Step(axis="+E", angle_deg=360.0, rate_deg_s=rate_deg_s, stop_s=0.0,
+             accel_deg_s2=accel_deg_s2, label="+rev", inner_angle_deg=inner),
+        Step(axis="+E", angle_deg=-360.0, rate_deg_s=rate_deg_s, stop_s=0.0,
+             accel_deg_s2=accel_deg_s2, label="-rev", inner_angle_deg=-inner)],
+        where="turntable.sequence dual-continuous")
+
+
+#: The built-ins' constructors, each taking ``(rate_deg_s, stop_s, accel_deg_s2)``.
+_BUILDERS = {"yuan16": yuan16, "yuan16-improved": yuan16_improved, "single4": single4,
+             "single-continuous": single_continuous, "dual8": dual8,
+             "dual-continuous": dual_continuous}
 
 
 def builtin(name: str, rate_deg_s: float = YUAN16_RATE_DEG_S, stop_s: float = YUAN16_STOP_S,
             accel_deg_s2: float | None = None) -> Schedule:
     """A built-in schedule by name (see :data:`BUILTIN`).
 
-    ``rate_deg_s``, ``stop_s`` and ``accel_deg_s2`` apply to ``yuan16``; ``none`` has
-    no turns.
+    ``rate_deg_s``, ``stop_s`` and ``accel_deg_s2`` apply to every built-in with turns
+    (the continuous ones have no stops); ``none`` has no turns.
     """
-    if name == "yuan16":
-        return yuan16(rate_deg_s, stop_s, accel_deg_s2)
+    if name in _BUILDERS:
+        return _BUILDERS[name](rate_deg_s, stop_s, accel_deg_s2)
     if name == "none":
         return none()
     raise UserError(f"turntable.sequence: {name!r} is not a known sequence; allowed: "
@@ -712,6 +889,9 @@ def examples() -> dict[str, str]:
 
 
 __all__ = ["Step", "Schedule", "GimbalSample", "Pieces", "yuan16", "none", "builtin", "load",
+           "yuan16_improved", "single4", "single_continuous", "dual8", "dual_continuous",
+           "YUAN16_IMPROVED_ORDER", "SINGLE4_ANGLES_DEG", "DUAL8_AXES",
+           "DUAL_CONTINUOUS_INNER_PER_OUTER",
            "loads", "BUILTIN", "YUAN16_AXES", "YUAN16_ANGLE_DEG", "YUAN16_RATE_DEG_S",
            "YUAN16_STOP_S", "PHASE_STOP", "PHASE_TURN", "OUTER", "INNER",
            "JOINT_NAMES", "STEP_KEYS_REQUIRED", "STEP_KEYS_OPTIONAL", "SCHEDULE_KEYS",

@@ -51,6 +51,17 @@ plus the velocity *step* ``d(omega) x r`` wherever the gimbal rate jumps (the st
 of a constant-rate turn). Neglected, and documented: the Earth's centrifugal term on the
 offset (``|omega_ie|^2 r`` = 5e-10 m/s^2 for 0.1 m) and the gravity gradient over it
 (3e-7 m/s^2 for 0.1 m). The angular rates do not depend on the lever arm (rigid block).
+
+A moving vehicle (``vehicle.motion`` moored or transit)
+-------------------------------------------------------
+:class:`VehicleTruth` integrates the composition of the vehicle's motion
+(:mod:`rins_kinematics.vehicle`) with the gimbal's,
+
+    omega_ib_b(t) = rot_imu_vehicle(t) omega_iv_v(t) + omega_vi_i(t),   f_b(t) = rot_imu_vehicle(t) f_v(t),
+
+by composite Gauss-Legendre quadrature within each schedule piece (error bound in its
+Notes; a test holds it to 1e-12 rad and 1e-10 m/s of an adaptive quadrature). The
+static vehicle keeps the closed forms above (:class:`Truth`), bit for bit.
 """
 from __future__ import annotations
 
@@ -193,18 +204,7 @@ class Truth:
             return np.zeros((0, 3)), np.zeros((0, 3))
         if np.any(np.diff(t) <= 0):
             raise ValueError("t_ns must be strictly increasing")
-        bps = self.schedule.breakpoints(int(t[0]), int(t[-1]))
-        if len(bps):
-            pos = np.searchsorted(t, bps)          # t[pos - 1] < bps <= t[pos]
-            new = t[pos] != bps                    # a boundary on a stamp needs no split
-            bps, pos = bps[new], pos[new]
-        if len(bps):
-            grid = np.insert(t, pos, bps)
-            dth, dv = self._smooth(grid)
-            starts = np.searchsorted(grid, t[:-1])
-            dth, dv = np.add.reduceat(dth, starts, axis=0), np.add.reduceat(dv, starts, axis=0)
-        else:
-            dth, dv = self._smooth(t)
+        dth, dv = _split_at_pieces(self.schedule, t, self._smooth)
         if self._lever:
             self._add_rate_steps(t, dv)
         return dth, dv
@@ -312,6 +312,25 @@ class Truth:
         return ic, is_
 
 
+def _split_at_pieces(schedule: Schedule, t: NDArray, smooth) -> tuple[NDArray, NDArray]:
+    """``smooth`` over the intervals of ``t`` split at the schedule's piece boundaries.
+
+    ``smooth(grid)`` integrates over sub-intervals that each lie in one piece; the parts
+    of an interval are summed back (a boundary on a stamp needs no split).
+    """
+    bps = schedule.breakpoints(int(t[0]), int(t[-1]))
+    if len(bps):
+        pos = np.searchsorted(t, bps)          # t[pos - 1] < bps <= t[pos]
+        new = t[pos] != bps                    # a boundary on a stamp needs no split
+        bps, pos = bps[new], pos[new]
+    if not len(bps):
+        return smooth(t)
+    grid = np.insert(t, pos, bps)
+    dth, dv = smooth(grid)
+    starts = np.searchsorted(grid, t[:-1])
+    return np.add.reduceat(dth, starts, axis=0), np.add.reduceat(dv, starts, axis=0)
+
+
 @njit
 def _combine(idx: NDArray, T: NDArray, ic: NDArray, is_: NDArray, gimbal: NDArray,
              cw: NDArray, cf: NDArray, dth: NDArray, dv: NDArray) -> None:
@@ -339,11 +358,95 @@ def truth_increments(schedule: Schedule, site: Site, t_ns: ArrayLike
     return Truth(schedule, site).increments(t_ns)
 
 
+#: Gauss-Legendre nodes per panel for the increments of a moving vehicle.
+VEHICLE_GL_NODES: int = 4
+#: Largest phase advance of the fastest motion (gimbal plus sea state) over one panel [rad].
+VEHICLE_PANEL_RAD: float = 0.3
+
+_VGL_X, _VGL_W = np.polynomial.legendre.leggauss(VEHICLE_GL_NODES)
+
+
+class VehicleTruth:
+    """Exact truth increments of the IMU block on a moving vehicle (module doc, last part).
+
+    Parameters
+    ----------
+    schedule : Schedule
+        The turntable schedule (``rot_vehicle_imu`` is unchanged by the vehicle).
+    vehicle : rins_kinematics.vehicle.Vehicle
+        The vehicle's trajectory; its ``site`` is the start.
+    lever_arm_m : (3,) array_like
+        Must be zero: the lever-arm terms of a moving vehicle are not modelled yet.
+
+    Notes
+    -----
+    ``dtheta_b = int (C_b_v omega_iv_v + omega_vb_b) dt`` and ``dv_b = int C_b_v f_v dt``
+    with ``C_b_v = rot_vehicle_imu^-1`` from the schedule's pieces: intervals are split at
+    the piece boundaries (the gimbal rate may jump there), and each part is integrated by
+    composite Gauss-Legendre, 4 nodes per panel, panels of at most 0.3 rad of the fastest
+    phase (gimbal rate plus twice the highest sea-state frequency): the remainder
+    ``(n!)^4 / ((2n+1) ((2n)!)^3) (w T)^(2n)`` is below 4e-14 of the increment. The
+    gimbal's own rate integrates exactly, ``(q0* a) rate(tau_mid) T`` (linear in time).
+    """
+
+    def __init__(self, schedule: Schedule, vehicle, lever_arm_m: ArrayLike = (0.0, 0.0, 0.0)):
+        if np.any(np.asarray(lever_arm_m, dtype=float) != 0.0):
+            raise ValueError("imu.lever_arm_m must be zero on a moving vehicle")
+        self.schedule = schedule
+        self.vehicle = vehicle
+        self.site = vehicle.site
+        p = schedule.pieces
+        self._axis_i = np.asarray(p.axis_i, dtype=float)
+        dur = (p.end_ns - p.start_ns) / NS
+        gimbal = float(np.max(np.abs(p.rate0) + np.abs(p.accel) * dur)) if len(dur) else 0.0
+        self._w_max = gimbal + 2.0 * vehicle.max_rate_rad_s + vehicle.sigma_dot
+
+    def increments(self, t_ns: ArrayLike) -> tuple[NDArray, NDArray]:
+        """Exact ``(dtheta_b, dv_b)`` (N, 3) over ``[t_ns[i], t_ns[i+1]]`` (see
+        :meth:`Truth.increments`)."""
+        t = np.asarray(t_ns, dtype=np.int64)
+        if t.ndim != 1 or len(t) < 1:
+            raise ValueError("t_ns must be a 1-D array of N+1 interval boundaries")
+        if len(t) == 1:
+            return np.zeros((0, 3)), np.zeros((0, 3))
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("t_ns must be strictly increasing")
+        return _split_at_pieces(self.schedule, t, self._smooth)
+
+    def _smooth(self, grid: NDArray) -> tuple[NDArray, NDArray]:
+        """Composite Gauss-Legendre over sub-intervals that each lie in one piece."""
+        T = np.diff(grid) / NS
+        _, idx, tau_a = self.schedule.locate(grid[:-1])
+        panels = max(1, int(np.ceil(self._w_max * float(np.max(T)) / VEHICLE_PANEL_RAD)))
+        u = ((np.arange(panels)[:, None] + 0.5 * (_VGL_X[None, :] + 1.0)) / panels).ravel()
+        w = np.tile(_VGL_W, panels) / (2.0 * panels)               # sums to 1
+        offs = T[:, None] * u[None, :]                             # (M, K) s
+        k = len(u)
+        _, _, q_vb = self.schedule.eval_pieces(np.repeat(idx, k), (tau_a[:, None] + offs).ravel())
+        t_abs = ((grid[:-1] / NS)[:, None] + offs).ravel()
+        _, _, w_iv_v, f_v, _, _ = self.vehicle.kinematics(t_abs)
+        q_bv = quat_conj(q_vb)
+        w_b = quat_rotate(q_bv, w_iv_v).reshape(len(T), k, 3)
+        f_b = quat_rotate(q_bv, f_v).reshape(len(T), k, 3)
+        dth = T[:, None] * np.einsum("mkj,k->mj", w_b, w)
+        dv = T[:, None] * np.einsum("mkj,k->mj", f_b, w)
+        _, rate_mid, _ = self.schedule.eval_pieces(idx, tau_a + 0.5 * T)
+        dth += self._axis_i[idx] * (rate_mid * T)[:, None]        # exact: rate linear in time
+        return dth, dv
+
+
+def vehicle_truth_state(vehicle, t_ns: ArrayLike) -> TruthState:
+    """:class:`TruthState` of a moving vehicle at ``t_ns`` (position fields are (N,) arrays)."""
+    s = vehicle.state(t_ns)
+    return TruthState(t_ns=s.t_ns, lat_rad=s.lat_rad, lon_rad=s.lon_rad, height_m=s.height_m,
+                      vel_n=s.vel_n, rot_n_vehicle=s.rot_n_vehicle, omega_nv_v=s.omega_nv_v)
+
+
 def rot_n_imu(schedule: Schedule, site: Site, t_ns: ArrayLike) -> NDArray:
     """True attitude of the IMU block, quaternion IMU -> ENU, (N, 4)."""
     q_vi = schedule.rot_vehicle_imu(t_ns)
     return quat_mul(np.broadcast_to(site.rot_n_vehicle, q_vi.shape), q_vi)
 
 
-__all__ = ["Truth", "TruthState", "truth_increments", "truth_state", "rot_n_imu",
+__all__ = ["Truth", "TruthState", "VehicleTruth", "vehicle_truth_state", "truth_increments", "truth_state", "rot_n_imu",
            "earth_rate_vehicle", "specific_force_vehicle"]

@@ -30,8 +30,10 @@ from rins_common.units import NS
 from rins_imu_sim.model import ImuModel
 from rins_ins.navigator import Navigator, NavSolution
 from rins_ins.outputs import TruthSample, nav_errors
+from rins_ins.strapdown import NavState
 from rins_kinematics.schedule import GimbalSample
-from rins_kinematics.truth import Truth, truth_state
+from rins_kinematics.truth import Truth, VehicleTruth, truth_state, vehicle_truth_state
+from rins_kinematics.vehicle import Vehicle
 from rins_turntable.encoder import EncoderModel
 
 from .scenario import Scenario
@@ -96,9 +98,11 @@ class NavErrors:
                    np.concatenate([p.imu_samples for p in parts]))
 
 
-def errors_against_truth(sol: NavSolution, site, rate_hz: float) -> NavErrors:
-    """NavError columns of a solution against the moored truth at its stamps."""
-    tr = truth_state(site, sol.t_ns)
+def errors_against_truth(sol: NavSolution, site, rate_hz: float,
+                         vehicle: Vehicle | None = None) -> NavErrors:
+    """NavError columns of a solution against the truth at its stamps (the moored site, or
+    the moving ``vehicle``)."""
+    tr = truth_state(site, sol.t_ns) if vehicle is None else vehicle_truth_state(vehicle, sol.t_ns)
     fields = nav_errors(sol.lat_rad, sol.lon_rad, sol.height_m, sol.vel_n, sol.rot_n_vehicle,
                         TruthSample(tr.lat_rad, tr.lon_rad, tr.height_m, tr.vel_n,
                                     tr.rot_n_vehicle))
@@ -151,9 +155,18 @@ class BatchEngine:
         self.schedule = scenario.turntable.schedule()
         enc = scenario.turntable.encoder
         self.encoder = EncoderModel(enc.resolution_arcsec, enc.latency_s)
-        self.truth = Truth(self.schedule, scenario.site, scenario.imu.lever_arm_m)
+        self.vehicle = Vehicle(scenario.vehicle, scenario.site) if scenario.vehicle.moving \
+            else None
         self.imu = ImuModel(scenario.imu)
-        self.nav = Navigator(scenario.site, scenario.ins)
+        if self.vehicle is None:
+            self.truth = Truth(self.schedule, scenario.site, scenario.imu.lever_arm_m)
+            self.nav = Navigator(scenario.site, scenario.ins)
+        else:
+            self.truth = VehicleTruth(self.schedule, self.vehicle, scenario.imu.lever_arm_m)
+            v0 = self.vehicle.state(np.zeros(1, dtype=np.int64))
+            self.nav = Navigator(scenario.site, scenario.ins, vehicle0=NavState(
+                t_ns=0, lat_rad=float(v0.lat_rad[0]), lon_rad=float(v0.lon_rad[0]),
+                height_m=float(v0.height_m[0]), vel_n=v0.vel_n[0], rot_n_b=v0.rot_n_vehicle[0]))
         self.n_samples = sample_index(self.rate_hz, int(round(scenario.duration_s * NS)))
         self.k = 0
 
@@ -171,7 +184,7 @@ class BatchEngine:
             dth_meas, dv_meas, _temp = self.imu.measure(t, dth_true, dv_true)
             dth, dv = wire_increments(t, dth_meas, dv_meas)
             sol = self.nav.update(t, dth, dv, self.gimbal_reading)
-            errs = errors_against_truth(sol, self.scenario.site, self.rate_hz)
+            errs = errors_against_truth(sol, self.scenario.site, self.rate_hz, self.vehicle)
             self.k = k1
             yield Chunk(solution=sol, errors=errs, gimbal=self.encoder.read(self.schedule, sol.t_ns),
                         k0=k0, k1=k1)

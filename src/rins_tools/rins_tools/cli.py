@@ -84,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for add in (_add_run, _add_batch, _add_replay, _add_analyze, _add_report, _add_montecarlo,
-                _add_sweep, _add_scenarios, _add_test):
+                _add_sweep, _add_schemes, _add_scenarios, _add_test):
         add(sub)
     return parser
 
@@ -175,6 +175,15 @@ def _add_sweep(sub: _Subparsers) -> None:
                        "summary per point (docs/montecarlo.md).", epilog=EPILOG)
     _add_scenario_options(p)
     sweep.add_arguments(p)
+
+
+def _add_schemes(sub: _Subparsers) -> None:
+    from .commands.schemes import add_arguments
+    p = sub.add_parser("schemes", help="peak error per unit error term for each rotation sequence",
+                       description="Linear-model table of the peak radial and latitude error per "
+                                   "unit error term and rotation sequence, with a simulation "
+                                   "check of sample cells (docs/design-tools.md).", epilog=EPILOG)
+    add_arguments(p)
 
 
 def _add_scenarios(sub: _Subparsers) -> None:

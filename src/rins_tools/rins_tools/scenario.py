@@ -1,8 +1,9 @@
 """Scenarios: the built-in ones, YAML files, ``--set`` overrides, validation (ROS-free).
 
 A scenario is a YAML mapping with the top-level keys ``description``,
-``duration_s``, ``site``, ``turntable``, ``imu`` and ``ins``. Each package owns the
-keys of its section (``rins_common.site``, ``rins_turntable.config``,
+``duration_s``, ``site``, ``vehicle``, ``turntable``, ``imu`` and ``ins``. Each package
+owns the keys of its section (``rins_common.site``, ``rins_kinematics.vehicle``,
+``rins_turntable.config``,
 ``rins_imu_sim.config``, ``rins_ins.config``); this module only composes them.
 Unknown keys are errors, never ignored.
 """
@@ -30,6 +31,7 @@ from rins_common.errors import UserError
 from rins_common.yamlio import load_strict
 from rins_imu_sim import config as _imu
 from rins_ins import config as _ins
+from rins_kinematics import vehicle as _vehicle
 from rins_turntable import config as _turntable
 
 #: The whole scenario schema (the README's key tables are generated from it).
@@ -37,6 +39,7 @@ SCHEMA = Section("", (
     Key("description", "", "one line saying what the scenario is for", kind="str"),
     Key("duration_s", 7200.0, "simulated duration [s]", lo=0.0, lo_open=True, hi=1e8),
     _site.SECTION,
+    _vehicle.SECTION,
     _turntable.SECTION,
     _imu.SECTION,
     _ins.SECTION,
@@ -54,6 +57,7 @@ class Scenario:
     description: str
     duration_s: float
     site: _site.Site
+    vehicle: _vehicle.VehicleConfig
     turntable: _turntable.TurntableConfig
     imu: _imu.ImuConfig
     ins: _ins.InsConfig
@@ -141,13 +145,19 @@ def load_scenario(name_or_file: str | None = None, sets: Iterable[str] = (),
 def from_dict(name: str, data: Mapping[str, Any]) -> Scenario:
     """Validated scenario from a mapping (e.g. the YAML stored in a bag)."""
     values = parse(SCHEMA, dict(data))
-    return Scenario(
+    sc = Scenario(
         name=name, description=values["description"], duration_s=values["duration_s"],
         site=_site.Site(**values["site"]),
+        vehicle=_vehicle.VehicleConfig.from_dict(values["vehicle"]),
         turntable=_turntable.TurntableConfig.from_dict(values["turntable"]),
         imu=_imu.ImuConfig.from_dict(values["imu"]),
         ins=_ins.InsConfig.from_dict(values["ins"]),
         values=values)
+    if sc.vehicle.moving and any(x != 0.0 for x in sc.imu.lever_arm_m):
+        raise UserError(f"imu.lever_arm_m: {list(sc.imu.lever_arm_m)} is not allowed with "
+                        f"vehicle.motion: {sc.vehicle.motion}; allowed: [0, 0, 0] (the lever-arm "
+                        "terms of a moving vehicle are not modelled)")
+    return sc
 
 
 def _plain(obj: Any) -> Any:

@@ -18,8 +18,9 @@ from rins_kinematics import schedule as _schedule
 from .encoder import EncoderModel
 
 SECTION = Section("turntable", (
-    Key("sequence", "yuan16", "indexing sequence: yuan16, none, or a schedule YAML file (a path, "
-        "or the name of an installed example such as schedule-4step.yaml)", kind="str"),
+    Key("sequence", "yuan16", "indexing sequence: a built-in (" + ", ".join(_schedule.BUILTIN)
+        + "; docs/gimbal.md) or a schedule YAML file (a path, or the name of an installed "
+        "example such as schedule-4step.yaml)", kind="str"),
     Key("rate_deg_s", 12.0, "turn rate of the built-in sequence [deg/s]", lo=0.0, lo_open=True,
         hi=1000.0),
     Key("stop_s", 30.0, "stop time before each turn of the built-in sequence [s]", lo=0.0,

@@ -1,0 +1,305 @@
+"""Wander-azimuth strapdown mechanization: navigation anywhere, the poles included (ROS-free).
+
+``ins.mechanization: wander``. The same algorithm as the geodetic kernel of
+:mod:`rins_ins.strapdown` (coning S4, rotation and sculling S6-S7, the velocity update
+S8-S9), but in a local-level frame ``w`` that does not turn about the vertical relative
+to the Earth, so nothing divides by ``cos(lat)`` and no ``tan(lat)`` appears:
+
+    state: q_ew (w -> ECEF), h, v_w (velocity over the Earth in w axes), q_wb (b -> w)
+    z_w = C_w_e (0, 0, 1)      (the Earth's axis in w: sin L = z_w[2], cos^2 L = z_x^2 + z_y^2)
+    omega_ie_w = W z_w                                                          (W1)
+    omega_ew_w = u x (K v),  K v = v_h / (N + h) + k (z_h . v) z_h,  no vertical part (W2)
+    k = (1/(M+h) - 1/(N+h)) / cos^2 L = a e^2 / (W^3 (M+h) (N+h))               (W3)
+
+(W2) is the transport rate written with the ellipsoid's curvature tensor: along north
+``1/(M+h)``, along east ``1/(N+h)``; ``z_h = (z_x, z_y, 0)`` is ``cos L`` times the
+north direction, so ``k (z_h . v) z_h`` adds the meridian's extra curvature without
+naming north. The position is the frame itself: ``q_ew(k) = q_ew(k-1) exp(omega_ew_w
+dt)`` with the mean velocity of the interval (the trapezoid of S10-S11), and ``h`` as
+S12 (``vertical: hold`` sets ``h = height_ref_m``, ``v_U = 0``).
+
+Unlike the geodetic kernel (the Earth model at the position of k-1, bit-identical to the
+paper figures), the Earth model here is taken at mid-interval: the Earth's axis in w at
+k-1 turned back by half the frame's rotation predicted from ``v(k-1)``,
+
+    z_w(k-1/2) = z_w(k-1) - (dt / 2) omega_ew_w x z_w(k-1)                      (W4)
+
+Turn boundaries (W5): the two-sample coning and sculling terms estimate the rate's
+change from the previous increment; where the gimbal starts or stops a turn its rate
+steps, and on a moving vehicle the step times the sea-state rate gives a false coning
+of ``|dr| |w T| / 12`` per boundary (9e-8 rad at 100 Hz for a 0.05 rad/s roll). With the
+gimbal's rotation over each sample from the encoders, ``r_k``, the previous increment is
+taken as ``dtheta_{k-1} - r_{k-1} + r_k``: the same within a turn or a stop, and the
+rate step removed at its boundaries.
+
+On a moving vehicle the k-1 evaluation is first order in dt: the Earth rate in w
+changes at ``W v / R`` (9e-11 rad/s^2 at 15 kn), so the frame's rotation lags by
+``(d omega / dt) dt / 2`` per second, a tilt drift of 4e-13 rad/s at 100 Hz: 7 mm of
+position error in an hour of a northbound transit; (W4) makes it second order.
+
+Outputs are the geodetic position from the up axis of ``w`` in ECEF, and the ENU
+velocity and attitude through the wander angle ``alpha``, ``C_n_w = Rz(alpha)`` with
+``x_w = cos(alpha) E + sin(alpha) N``: defined everywhere but at the pole itself, where
+ENU is. The start is ``w = ENU`` (``alpha = 0``).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rins_common import earth
+from rins_common.earth import E2, OMEGA_IE, A, normal_gravity_s, principal_radii_s
+from rins_common.jit import njit
+from rins_common.rotation import dcm_to_quat, qmul_s, qnormalize_s, qrotate_s, qrotvec_s
+
+#: The state the wander kernel carries between calls (a record array of length 1).
+CARRIED_WANDER = np.dtype([
+    ("rot_e_w", np.float64, (4,)),      # q_ew: wander frame -> ECEF (the position)
+    ("height_m", np.float64),
+    ("vel_w", np.float64, (3,)),        # velocity over the Earth, w axes [m/s]
+    ("rot_w_b", np.float64, (4,)),      # q_wb
+    ("prev_dtheta", np.float64, (3,)),
+    ("prev_dv", np.float64, (3,)),
+    ("prev_gimbal", np.float64, (3,)),  # the previous sample's gimbal rotation (W5) [rad]
+    ("has_prev", np.bool_),
+], align=True)
+
+
+def carried_from_geodetic(lat_rad: float, lon_rad: float, height_m: float, vel_n: NDArray,
+                          rot_n_b: NDArray) -> NDArray:
+    """The wander state (record array of 1) at a geodetic state, with ``w = ENU``."""
+    st = np.zeros(1, dtype=CARRIED_WANDER)
+    st["rot_e_w"] = dcm_to_quat(earth.dcm_earth_n(lat_rad, lon_rad))
+    st["height_m"] = height_m
+    st["vel_w"] = vel_n
+    q = np.asarray(rot_n_b, dtype=float)
+    st["rot_w_b"] = q / np.linalg.norm(q)
+    return st
+
+
+@njit
+def _to_geodetic(qe, h, v, q, out_geo, out_vel, out_q):
+    """Geodetic position, ENU velocity and ``rot_n_b`` of a wander state (module doc)."""
+    up = np.empty(3)
+    xw = np.empty(3)
+    qrotate_s(qe, 0.0, 0.0, 1.0, up)
+    qrotate_s(qe, 1.0, 0.0, 0.0, xw)
+    lat = np.arctan2(up[2], np.sqrt(up[0] * up[0] + up[1] * up[1]))
+    lon = np.arctan2(up[1], up[0])
+    so = np.sin(lon)
+    co = np.cos(lon)
+    sl = np.sin(lat)
+    # x_w = cos(alpha) E + sin(alpha) N
+    ca = -so * xw[0] + co * xw[1]
+    sa = -sl * co * xw[0] - sl * so * xw[1] + np.cos(lat) * xw[2]
+    alpha = np.arctan2(sa, ca)
+    out_geo[0] = lat
+    out_geo[1] = lon
+    out_geo[2] = h
+    c = np.cos(alpha)
+    s = np.sin(alpha)
+    out_vel[0] = c * v[0] - s * v[1]
+    out_vel[1] = s * v[0] + c * v[1]
+    out_vel[2] = v[2]
+    qa = np.empty(4)
+    qa[0] = 0.0
+    qa[1] = 0.0
+    qa[2] = np.sin(0.5 * alpha)
+    qa[3] = np.cos(0.5 * alpha)
+    qmul_s(qa, q, out_q)
+
+
+@njit
+def _transport(z0, z1, z2, rm_h, rn_h, vx, vy, out):
+    """omega_ew_w (W2, W3) for the Earth's axis ``z`` in w and the velocity (vx, vy)."""
+    w2 = 1.0 - E2 * z2 * z2
+    k = A * E2 / (w2 * np.sqrt(w2) * rm_h * rn_h)
+    zv = z0 * vx + z1 * vy
+    kx = vx / rn_h + k * zv * z0
+    ky = vy / rn_h + k * zv * z1
+    out[0] = -ky
+    out[1] = kx
+    out[2] = 0.0
+
+
+@njit
+def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal):
+    """Sequential wander-azimuth strapdown over N samples (module doc); the arguments and
+    the return value are those of :func:`rins_ins.strapdown._kernel` (``carried`` is a
+    :data:`CARRIED_WANDER` record array; ``out`` gets geodetic/ENU outputs), plus
+    ``gimbal`` (N, 3): the gimbal's rotation over each sample in block axes from the
+    encoders (W5), or (0, 3) without."""
+    st = carried[0]
+    hold = settings[0]["hold_height"]
+    h_ref = settings[0]["height_ref_m"]
+    n = dth.shape[0]
+    n_out = out_t.shape[0]
+    m = 0
+    qe = np.empty(4)
+    qe[:] = st["rot_e_w"]
+    q = np.empty(4)
+    q[:] = st["rot_w_b"]
+    h = st["height_m"]
+    vel = st["vel_w"]
+    vx, vy, vz = vel[0], vel[1], vel[2]
+    pdth = st["prev_dtheta"]
+    p0, p1, p2 = pdth[0], pdth[1], pdth[2]
+    pdv = st["prev_dv"]
+    u0, u1, u2 = pdv[0], pdv[1], pdv[2]
+    has_prev = st["has_prev"]
+    pg = st["prev_gimbal"]
+    g0, g1, g2 = pg[0], pg[1], pg[2]
+    use_gimbal = gimbal.shape[0] == n
+    qa = np.empty(4)
+    qb = np.empty(4)
+    qt = np.empty(4)
+    rv = np.empty(3)
+    zw = np.empty(3)
+    tr = np.empty(3)
+    qc = np.empty(4)
+    qe_old = np.empty(4)
+    q_old = np.empty(4)
+    geo = np.empty(3)
+    geo_old = np.empty(3)
+    vn_old = np.empty(3)
+    qn_old = np.empty(4)
+    while m < n_out and out_t[m] <= t_ns[0]:
+        m += 1
+    n_written = 0
+    for k in range(n):
+        dt = (t_ns[k + 1] - t_ns[k]) * 1e-9
+        a0, a1, a2 = dth[k, 0], dth[k, 1], dth[k, 2]
+        b0, b1, b2 = dv[k, 0], dv[k, 1], dv[k, 2]
+        # Earth model at mid-interval (W4): the Earth's axis in w at k-1, turned back by
+        # half the frame's rotation predicted from v(k-1)
+        qc[0], qc[1], qc[2], qc[3] = -qe[0], -qe[1], -qe[2], qe[3]
+        qrotate_s(qc, 0.0, 0.0, 1.0, rv)
+        lat = np.arctan2(rv[2], np.sqrt(rv[0] * rv[0] + rv[1] * rv[1]))
+        rm_h, rn_h = principal_radii_s(lat, h)
+        _transport(rv[0], rv[1], rv[2], rm_h, rn_h, vx, vy, tr)
+        hdt = 0.5 * dt
+        zw[0] = rv[0] - hdt * (tr[1] * rv[2] - tr[2] * rv[1])
+        zw[1] = rv[1] - hdt * (tr[2] * rv[0] - tr[0] * rv[2])
+        zw[2] = rv[2] - hdt * (tr[0] * rv[1] - tr[1] * rv[0])
+        lat = np.arctan2(zw[2], np.sqrt(zw[0] * zw[0] + zw[1] * zw[1]))
+        rm_h, rn_h = principal_radii_s(lat, h)
+        g = normal_gravity_s(lat, h)
+        wie0, wie1, wie2 = OMEGA_IE * zw[0], OMEGA_IE * zw[1], OMEGA_IE * zw[2]
+        _transport(zw[0], zw[1], zw[2], rm_h, rn_h, vx, vy, tr)
+        wen0, wen1 = tr[0], tr[1]
+        z0 = (wie0 + wen0) * dt
+        z1 = (wie1 + wen1) * dt
+        z2 = wie2 * dt
+        # specific-force increment in b(k-1) (S6, S7) and coning (S4)
+        c0 = a1 * b2 - a2 * b1
+        c1 = a2 * b0 - a0 * b2
+        c2 = a0 * b1 - a1 * b0
+        s0 = b0 + 0.5 * c0 + (a1 * c2 - a2 * c1) / 6.0
+        s1 = b1 + 0.5 * c1 + (a2 * c0 - a0 * c2) / 6.0
+        s2 = b2 + 0.5 * c2 + (a0 * c1 - a1 * c0) / 6.0
+        ph0, ph1, ph2 = a0, a1, a2
+        if use_gimbal:
+            # (W5) the previous increment as if the gimbal had turned as it does now
+            r0, r1, r2 = gimbal[k, 0], gimbal[k, 1], gimbal[k, 2]
+            p0 += r0 - g0
+            p1 += r1 - g1
+            p2 += r2 - g2
+            g0, g1, g2 = r0, r1, r2
+        if has_prev:
+            s0 += ((p1 * b2 - p2 * b1) + (u1 * a2 - u2 * a1)) / 12.0
+            s1 += ((p2 * b0 - p0 * b2) + (u2 * a0 - u0 * a2)) / 12.0
+            s2 += ((p0 * b1 - p1 * b0) + (u0 * a1 - u1 * a0)) / 12.0
+            ph0 += (p1 * a2 - p2 * a1) / 12.0
+            ph1 += (p2 * a0 - p0 * a2) / 12.0
+            ph2 += (p0 * a1 - p1 * a0) / 12.0
+        qrotate_s(q, s0, s1, s2, rv)
+        f0 = rv[0] - 0.5 * (z1 * rv[2] - z2 * rv[1])
+        f1 = rv[1] - 0.5 * (z2 * rv[0] - z0 * rv[2])
+        f2 = rv[2] - 0.5 * (z0 * rv[1] - z1 * rv[0])
+        # Coriolis and gravity (S9): (2 omega_ie + omega_ew) x v
+        w0 = 2.0 * wie0 + wen0
+        w1 = 2.0 * wie1 + wen1
+        w2 = 2.0 * wie2
+        vx1 = vx + f0 - (w1 * vz - w2 * vy) * dt
+        vy1 = vy + f1 - (w2 * vx - w0 * vz) * dt
+        vz1 = vz + f2 - (w0 * vy - w1 * vx) * dt - g * dt
+        # attitude (S5)
+        qrotvec_s(ph0, ph1, ph2, qa)
+        qmul_s(q, qa, qt)
+        qrotvec_s(-z0, -z1, -z2, qb)
+        for i in range(4):
+            qe_old[i] = qe[i]
+            q_old[i] = q[i]
+        h_old = h
+        vx_old, vy_old, vz_old = vx, vy, vz
+        qmul_s(qb, qt, q)
+        qnormalize_s(q)
+        if hold:
+            vz1 = 0.0
+        # position: the frame turns at omega_ew of the mean velocity (S10-S11)
+        _transport(zw[0], zw[1], zw[2], rm_h, rn_h, 0.5 * (vx + vx1), 0.5 * (vy + vy1), tr)
+        qrotvec_s(tr[0] * dt, tr[1] * dt, 0.0, qa)
+        qmul_s(qe_old, qa, qe)
+        qnormalize_s(qe)
+        if hold:
+            h = h_ref
+        else:
+            h = h_old + 0.5 * (vz_old + vz1) * dt
+        vx, vy, vz = vx1, vy1, vz1
+        p0, p1, p2 = a0, a1, a2
+        u0, u1, u2 = b0, b1, b2
+        has_prev = True
+        t_end = t_ns[k + 1]
+        while m < n_out and out_t[m] <= t_end:
+            o = out[n_written]
+            o_vel = o["vel_n"]
+            o_q = o["rot_n_b"]
+            rv[0], rv[1], rv[2] = vx, vy, vz
+            _to_geodetic(qe, h, rv, q, geo, o_vel, o_q)
+            if out_t[m] == t_end:
+                o["frac"] = 1.0
+            else:
+                # blend the states at both ends (normalised quaternions), then convert
+                fr = (out_t[m] - t_ns[k]) / (t_end - t_ns[k])
+                for i in range(4):
+                    qt[i] = (1.0 - fr) * qe_old[i] + fr * qe[i]
+                    qb[i] = (1.0 - fr) * q_old[i] + fr * q[i]
+                qnormalize_s(qt)
+                qnormalize_s(qb)
+                rv[0] = vx_old + fr * (vx - vx_old)
+                rv[1] = vy_old + fr * (vy - vy_old)
+                rv[2] = vz_old + fr * (vz - vz_old)
+                _to_geodetic(qt, h_old + fr * (h - h_old), rv, qb, geo_old, vn_old, qn_old)
+                for i in range(3):
+                    geo[i] = geo_old[i]
+                    o_vel[i] = vn_old[i]
+                for i in range(4):
+                    o_q[i] = qn_old[i]
+                o["frac"] = fr
+            o["lat_rad"] = geo[0]
+            o["lon_rad"] = geo[1]
+            o["height_m"] = geo[2]
+            o["sample"] = k
+            n_written += 1
+            m += 1
+    st["rot_e_w"][:] = qe
+    st["rot_w_b"][:] = q
+    st["height_m"] = h
+    vel[0], vel[1], vel[2] = vx, vy, vz
+    pdth[0], pdth[1], pdth[2] = p0, p1, p2
+    pdv[0], pdv[1], pdv[2] = u0, u1, u2
+    pg[0], pg[1], pg[2] = g0, g1, g2
+    st["has_prev"] = has_prev
+    return n_written
+
+
+def geodetic_state(carried: NDArray) -> tuple[float, float, float, NDArray, NDArray]:
+    """``(lat_rad, lon_rad, height_m, vel_n (3,), rot_n_b (4,))`` of a wander state."""
+    st = carried[0]
+    geo, vel, q = np.empty(3), np.empty(3), np.empty(4)
+    _to_geodetic(st["rot_e_w"].copy(), float(st["height_m"]), st["vel_w"].copy(),
+                 st["rot_w_b"].copy(), geo, vel, q)
+    return float(geo[0]), float(geo[1]), float(geo[2]), vel, q
+
+
+__all__ = ["CARRIED_WANDER", "wander_kernel", "carried_from_geodetic", "geodetic_state"]
