@@ -17,7 +17,9 @@ What a ``cmd_<name>(args)`` receives (``argparse.Namespace``):
 * analyze: ``args.out``;  report: ``args.bag``, ``args.out``, ``args.json``;
 * montecarlo: ``args.runs``, ``args.seed`` (int | None), ``args.workers`` (int | None),
   ``args.scheduler``, ``args.out``, ``args.resume``, ``args.json``; sweep: the same plus
-  ``args.vary`` (list of str);
+  ``args.vary`` (list of str); budget: ``args.target``, ``args.confidence``, ``args.terms``,
+  ``args.out``, ``args.json``; optimize: ``args.steps``, ``args.time_limit``,
+  ``args.sim_duration``, ``args.seed``, ``args.out``, ``args.json``;
 * every command: ``args.command``, ``args.extra`` (unknown options; only ``test`` gets any)
   and ``args.options``, the :class:`rins_common.options.RuntimeOptions` that :func:`main`
   read from the environment once (a bad value is exit 2 before the command runs).
@@ -84,7 +86,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for add in (_add_run, _add_batch, _add_replay, _add_analyze, _add_report, _add_montecarlo,
-                _add_sweep, _add_schemes, _add_scenarios, _add_test):
+                _add_sweep, _add_schemes, _add_budget, _add_optimize, _add_scenarios, _add_test):
         add(sub)
     return parser
 
@@ -183,6 +185,32 @@ def _add_schemes(sub: _Subparsers) -> None:
                        description="Linear-model table of the peak radial and latitude error per "
                                    "unit error term and rotation sequence, with a simulation "
                                    "check of sample cells (docs/design-tools.md).", epilog=EPILOG)
+    add_arguments(p)
+
+
+def _add_budget(sub: _Subparsers) -> None:
+    from .commands.budget import add_arguments
+    p = sub.add_parser("budget", help="error budget of the scenario's error set against a "
+                       "radial-error target, and allocations that meet it",
+                       description="Every term of the scenario's error set (deterministic by the "
+                                   "linear model, random by the covariance tracker) ranked by its "
+                                   "radial error, the total at --confidence, the sensitivities, "
+                                   "and equal-share and proportional allocations written as "
+                                   "scenario YAML (docs/design-tools.md).", epilog=EPILOG)
+    _add_scenario_options(p)
+    add_arguments(p)
+
+
+def _add_optimize(sub: _Subparsers) -> None:
+    from .commands.optimize import add_arguments
+    p = sub.add_parser("optimize", help="search rotation sequences for the least peak radial "
+                       "error of the scenario's deterministic errors",
+                       description="Search closed stop-then-turn sequences of 180 deg joint moves "
+                                   "(steps, axes, senses, order, stop and turn times within the "
+                                   "gimbal's rate limit) with the linear model as the cost; write "
+                                   "the best as a schedule YAML and compare it with yuan16 and "
+                                   "yuan16-improved (docs/design-tools.md).", epilog=EPILOG)
+    _add_scenario_options(p)
     add_arguments(p)
 
 
