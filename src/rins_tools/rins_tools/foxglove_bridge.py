@@ -23,8 +23,6 @@ Exit status: 0 stopped; 2 bad arguments or the port cannot be opened.
 from __future__ import annotations
 
 import argparse
-import os
-import signal
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -125,22 +123,16 @@ def main(args: Sequence[str] | None = None) -> int:
     """Entry point of the ``foxglove_bridge`` console script."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.utilities import remove_ros_args
 
-    from rins_common.options import from_environ
     from rins_common.ros_params import make_executor
 
-    argv = list(sys.argv if args is None else args)
-    opts = _parse(remove_ros_args(argv)[1:])
-    try:
-        options = from_environ(os.environ)
-    except UserError as exc:
-        print(f"foxglove_bridge: {exc}", file=sys.stderr)
+    from .process import start
+
+    ps = start("foxglove_bridge", _parse, args)
+    if ps is None:
         return 2
-    stop = {"signal": 0}
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, lambda signum, _f: stop.__setitem__("signal", signum))
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    opts, options, stop = ps.opts, ps.options, ps.stop
+    rclpy.init(args=ps.argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         try:
             bridge = FoxgloveBridge(rclpy.get_default_context(), opts.host, opts.port)

@@ -42,7 +42,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -252,25 +251,15 @@ def main(args: Sequence[str] | None = None) -> int:
     """Entry point of the ``recorder`` console script."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
-    from rclpy.utilities import remove_ros_args
 
-    from rins_common.options import from_environ
     from rins_common.ros_params import freeze_heap
 
-    argv = list(sys.argv if args is None else args)
-    opts = _parse(remove_ros_args(argv)[1:])
-    try:
-        options = from_environ(os.environ)
-    except UserError as exc:
-        print(f"recorder: {exc}", file=sys.stderr)
+    from .process import start
+
+    ps = start("recorder", _parse, args)
+    if ps is None:
         return 2
-    stop = {"signal": 0}
-
-    def on_signal(signum: int, _frame: Any) -> None:
-        stop["signal"] = signum
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    argv, opts, options, stop = ps.argv, ps.opts, ps.options, ps.stop
     try:
         scenario_yaml = (Path(opts.scenario_file).read_text() if opts.scenario_file else None)
     except OSError as exc:
