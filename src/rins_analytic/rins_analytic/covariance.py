@@ -37,11 +37,17 @@ from rins_imu_sim.config import (
 from rins_imu_sim.model import CONSTANT_TERMS
 from rins_turntable.config import TurntableConfig
 
+from .block_noise import (
+    INPUT_COLUMNS,
+    ColouredTerm,
+    augmented_steps,
+    block_attitudes,
+    coloured_terms,
+    period_steps,
+    propagate,
+)
 from .dynamics import LinearErrorModel, ModalPropagator, enu_from_position_states, van_loan_noise
 from .inputs import NavErrorInputs, TruthSamples, samples_per_step
-
-#: Columns of the model input ``u = (eps_n, nabla_n)`` that each sensor's errors enter.
-_INPUT_COLUMNS = {"gyro": slice(0, 3), "accel": slice(3, 6)}
 
 
 def _unit_configs(imu: ImuConfig) -> list[tuple[str, float, ImuConfig]]:
@@ -71,74 +77,46 @@ def _unit_configs(imu: ImuConfig) -> list[tuple[str, float, ImuConfig]]:
 
 
 class NoiseSystem(NamedTuple):
-    """The active error states augmented with the states of the coloured noise terms:
-    ``x' = F x + w``, ``E[w w'] = Qc delta``, initial covariance ``P0``."""
+    """The noise terms of a scenario as the tracker propagates them."""
 
-    F: NDArray
+    #: Spectral density (na, na) of the white terms (ARW, VRW) on the active states.
     Qc: NDArray
-    P0: NDArray
+    #: The Gauss-Markov and random-walk terms, carried in block axes.
+    coloured: list[ColouredTerm]
     #: What is not propagated exactly (empty: every term is).
     approximations: list[str]
 
 
-def noise_system(imu: ImuConfig, Fa: NDArray, Ga: NDArray, rotating: bool) -> NoiseSystem:
-    """Augmented linear system of the noise terms of ``imu`` (:data:`NOISE_TERMS`).
+def noise_system(imu: ImuConfig, Ga: NDArray) -> NoiseSystem:
+    """The noise terms of ``imu`` (:data:`NOISE_TERMS`) for the tracker.
 
-    White noise enters through ``Ga`` with the spectral density ``size^2 I`` (isotropic
-    noise stays isotropic in ENU whatever the gimbal does); each Gauss-Markov bias or
-    random walk adds three ENU-frame states (exact only when ``rotating`` is False);
-    quantization is not modelled.
+    White noise enters through ``Ga`` with the spectral density ``size^2 I``: isotropic
+    per-sample noise stays isotropic whatever ``C(t)`` is (``C N C' = N`` for
+    ``N = size^2 I``), so this is exact under any rotation. Gauss-Markov biases and the
+    rate random walk are block-frame states driven through ``C(t)``
+    (:mod:`rins_analytic.block_noise`), exact too. Quantization is not modelled.
 
     Parameters
     ----------
     imu : ImuConfig
-    Fa, Ga : (na, na), (na, 6) ndarray
-        The error model on its active states (:attr:`LinearErrorModel.F_active`, ...).
-    rotating : bool
-        The gimbal turns (the rotation of the coloured terms is then ignored).
+    Ga : (na, 6) ndarray
+        Input matrix on the active states (:attr:`LinearErrorModel.G_active`).
     """
-    na = Fa.shape[0]
     Qw = np.zeros((6, 6))
-    blocks = []            # (input columns of Ga, F diagonal, PSD, initial variance)
     approximations: list[str] = []
-    quantized = False
     for term in NOISE_TERMS:
         size = term.si(imu)
         if size <= 0.0:
             continue
-        cols = _INPUT_COLUMNS[term.sensor]
+        cols = INPUT_COLUMNS[term.sensor]
         if term.process == WHITE:
             Qw[cols, cols] = size ** 2 * np.eye(3)
-        elif term.process == GAUSS_MARKOV:
-            tau = term.tau_s(imu)
-            blocks.append((cols, -1.0 / tau, 2 * size * size / tau, size * size))
-            if rotating:
-                approximations.append(f"{term.label} treated as an ENU-frame Gauss-Markov "
-                                      "process (rotation ignored)")
-        elif term.process == RANDOM_WALK:
-            blocks.append((cols, 0.0, size ** 2, 0.0))
-            if rotating:
-                approximations.append(f"{term.label} treated as an ENU-frame random walk "
-                                      "(rotation ignored)")
         elif term.process == QUANTIZATION:
-            quantized = True
-        else:
+            if not approximations:
+                approximations.append("output quantization not modelled (bounded error)")
+        elif term.process not in (GAUSS_MARKOV, RANDOM_WALK):
             raise ValueError(f"noise term {term.name}: unknown process {term.process!r}")
-    if quantized:
-        approximations.append("output quantization not modelled (bounded error)")
-    n = na + 3 * len(blocks)
-    F = np.zeros((n, n))
-    F[:na, :na] = Fa
-    Qc = np.zeros((n, n))
-    Qc[:na, :na] = Ga @ Qw @ Ga.T
-    P0 = np.zeros((n, n))
-    for i, (cols_in, f, psd, var0) in enumerate(blocks):
-        r = slice(na + 3 * i, na + 3 * i + 3)
-        F[:na, r] = Ga[:, cols_in]
-        F[r, r] = f * np.eye(3)
-        Qc[r, r] = psd * np.eye(3)
-        P0[r, r] = var0 * np.eye(3)
-    return NoiseSystem(F, Qc, P0, approximations)
+    return NoiseSystem(Ga @ Qw @ Ga.T, coloured_terms(imu), approximations)
 
 
 class CovarianceTracker:
@@ -155,11 +133,12 @@ class CovarianceTracker:
       isotropic white noise stays isotropic when rotated into ENU, so its ENU spectral
       density is ``ARW^2 I`` / ``VRW^2 I`` whatever the gimbal does, discretised by
       Van Loan's method;
-    * bias instability (first-order Gauss-Markov) and rate random walk: as ENU-frame
-      processes with the same statistics, i.e. the modulation by the rotation is
-      ignored. That is exact with the gimbal held (``turntable.sequence: none``) and
-      an approximation otherwise (the rotation averages part of these errors out, so
-      the covariance is then on the high side);
+    * bias instability (first-order Gauss-Markov, gyro and accelerometer) and rate
+      random walk: exactly, as states in the IMU block's axes (where they live), driven
+      into the error through the block attitude ``C(t)`` sample by sample, as the
+      simulator draws them (:mod:`rins_analytic.block_noise`); under a rotation
+      sequence the modulation removes most of their low-frequency power, which this
+      captures;
     * output quantization: not modelled (the remainder is carried, so the angle and
       velocity errors it causes stay bounded by half a pulse).
 
@@ -201,14 +180,22 @@ class CovarianceTracker:
         shared = TruthSamples(schedule, site, self.rate_hz)
         self._inputs = [NavErrorInputs(schedule, site, c[2], self.m, shared) for c in cols]
         self._S = np.zeros((len(self.active), len(cols)))
-        # noise processes: augmented, time-invariant
-        noise = noise_system(imu, self._model.F_active, self._model.G_active,
-                             rotating=schedule.cycle_ns != 0)
+        self._input_period = period_steps(schedule, self.rate_hz, self.m)
+        self._u_period: NDArray | None = None
+        # noise: the active states augmented with the block-frame coloured states
+        noise = noise_system(imu, self._model.G_active)
         self.approximations: list[str] = noise.approximations
-        self._Fn, self._Qcn = noise.F, noise.Qc
-        self._noise = bool(np.any(noise.Qc) or np.any(noise.P0))
-        self._phi_n, self._qd_n = van_loan_noise(noise.F, noise.Qc, self.h)
-        self._P = noise.P0
+        self._schedule = schedule
+        self._Qc, self._terms = noise.Qc, noise.coloured
+        self._noise = bool(np.any(noise.Qc)) or bool(self._terms)
+        na = len(self.active)
+        self._P = np.zeros((na + 3 * len(self._terms),) * 2)
+        for i, term in enumerate(self._terms):
+            r = slice(na + 3 * i, na + 3 * i + 3)
+            self._P[r, r] = term.var0 * np.eye(3)
+        self._qd_x = van_loan_noise(self._model.F_active, self._Qc, self.h)[1]
+        self._period = period_steps(schedule, self.rate_hz, self.m) if self._terms else 1
+        self._table: tuple[NDArray, NDArray] | None = None
         self._j = 0
         self._partial: dict[int, tuple] = {}
 
@@ -254,50 +241,105 @@ class CovarianceTracker:
 
     # -- propagation ----------------------------------------------------------------------
     def _step_inputs(self, j0: int, j1: int) -> NDArray:
+        """Summed inputs (K, 6, nc) of the unit constants over grid steps ``j0 .. j1-1``.
+
+        The unit configs have no temperature term, so their inputs repeat with the block
+        attitudes: one period is stacked once and indexed (what each input's own cache
+        would return, without 24 calls per step).
+        """
         if not self._inputs:
             return np.zeros((j1 - j0, 6, 0))
-        return np.stack([src.steps(j0, j1) for src in self._inputs], axis=-1)
+        if self._input_period is None:
+            return np.stack([src.steps(j0, j1) for src in self._inputs], axis=-1)
+        if self._u_period is None:
+            p = self._input_period
+            self._u_period = np.stack([src.steps(0, p) for src in self._inputs], axis=-1)
+        return self._u_period[np.arange(j0, j1) % self._input_period]
 
-    def _advance(self, j1: int, want: NDArray | None = None) -> list:
-        """Advance the committed state to grid step ``j1``; return the covariances
-        ``(S, P)`` at the steps listed in ``want`` (sorted, within (j, j1])."""
-        got = []
+    def _run_constants(self, u: NDArray) -> NDArray:
+        """Sensitivities (K, na, nc) after each of K steps of mean input ``u`` (K, 6, nc):
+        the modal propagator over chunks, the plain recursion for a few steps (the
+        online path: ``lfilter`` per mode costs more than the matrix products there)."""
         prop = self._model.propagator(self.h)
-        chunk = 3600
+        if len(u) > 4:
+            return prop.run(u, self._S)
+        out = np.empty((len(u),) + self._S.shape)
+        S = self._S
+        for k in range(len(u)):
+            S = prop.phi @ S + prop.gamma @ u[k]
+            out[k] = S
+        return out
+
+    def _steps(self, C: NDArray, prop: ModalPropagator, h: float, qd_x: NDArray
+               ) -> tuple[NDArray, NDArray]:
+        """Augmented ``(Phi, Qd)`` (K, n, n) of steps with block attitudes C (K, m, 3, 3)."""
+        return augmented_steps(self._terms, C, 1.0 / self.rate_hz, prop.phi, prop.gamma, h,
+                               qd_x)
+
+    def _tables(self, j0: int, j1: int) -> tuple[NDArray, NDArray, NDArray]:
+        """``(Phi, Qd, idx)``: the augmented transition of grid step ``j0 + k`` is
+        ``Phi[idx[k]]`` (one table per period of the block attitudes, when there is one)."""
+        prop = self._model.propagator(self.h)
+        m = self.m
+        if self._period is None:
+            C = block_attitudes(self._schedule, self.site, self.rate_hz, j0 * m, j1 * m)
+            Phi, Qd = self._steps(C.reshape(j1 - j0, m, 3, 3), prop, self.h, self._qd_x)
+            return Phi, Qd, np.arange(j1 - j0)
+        if self._table is None:
+            p = self._period
+            C = block_attitudes(self._schedule, self.site, self.rate_hz, 0, p * m)
+            self._table = self._steps(C.reshape(p, m, 3, 3), prop, self.h, self._qd_x)
+        return (*self._table, np.arange(j0, j1) % self._period)
+
+    def _advance(self, j1: int, want: NDArray | None = None) -> tuple[NDArray, NDArray]:
+        """Advance the committed state to grid step ``j1``.
+
+        Returns the sensitivities (W, na, nc) and the noise covariance of the active
+        states (W, na, na) at the distinct, sorted steps ``want`` (within (j, j1]).
+        """
         want = np.zeros(0, dtype=np.int64) if want is None else np.asarray(want)
+        na, nc = len(self.active), len(self.constants)
+        S_out = np.empty((len(want), na, nc))
+        P_out = np.empty((len(want), na, na))
+        chunk = 3600
         while self._j < j1:
             j0, jb = self._j, min(j1, self._j + chunk)
-            sel = want[(want > j0) & (want <= jb)] - j0 - 1     # indices within the chunk
+            sel = np.flatnonzero((want > j0) & (want <= jb))
+            ks = want[sel] - j0 - 1                       # indices within the chunk
             if self._inputs:
-                S_hist = prop.run(self._step_inputs(j0, jb) / self.h, self._S)
-            P_hist = {}
-            if self._noise:
-                need = set(sel.tolist())
-                for k in range(jb - j0):
-                    self._P = self._phi_n @ self._P @ self._phi_n.T + self._qd_n
-                    if k in need:
-                        P_hist[k] = self._P
-            for k in sel:
-                got.append((S_hist[k] if self._inputs else self._S,
-                            P_hist.get(k, self._P)))
-            if self._inputs:
+                S_hist = self._run_constants(self._step_inputs(j0, jb) / self.h)
+                S_out[sel] = S_hist[ks]
                 self._S = S_hist[-1]
+            else:
+                S_out[sel] = self._S
+            if self._noise:
+                Phi, Qd, idx = self._tables(j0, jb)
+                record = np.full(jb - j0, -1, dtype=np.int64)
+                record[ks] = sel
+                propagate(self._P, Phi, Qd, idx, record, na, P_out)
+            else:
+                P_out[sel] = self._P[:na, :na]
             self._j = jb
-        return got
+        return S_out, P_out
 
     def _partial_step(self, r: int) -> tuple[NDArray, NDArray]:
         """``(S, P)`` ``r`` samples past the committed grid step (not committed)."""
         if r not in self._partial:
             hr = r / self.rate_hz
             prop = ModalPropagator(self._model.F_active, self._model.G_active, hr)
-            phi_n, qd_n = van_loan_noise(self._Fn, self._Qcn, hr)
-            self._partial[r] = (prop, phi_n, qd_n, hr)
-        prop, phi_n, qd_n, hr = self._partial[r]
+            qd_x = van_loan_noise(self._model.F_active, self._Qc, hr)[1]
+            self._partial[r] = (prop, qd_x, hr)
+        prop, qd_x, hr = self._partial[r]
         S = self._S
         if self._inputs:
             u = np.stack([src.partial(self._j, r) for src in self._inputs], axis=-1)
             S = prop.run(u / hr, self._S)[0]
-        P = phi_n @ self._P @ phi_n.T + qd_n if self._noise else self._P
+        P = self._P
+        if self._noise:
+            k0 = self._j * self.m
+            C = block_attitudes(self._schedule, self.site, self.rate_hz, k0, k0 + r)
+            Phi, Qd = self._steps(C[None], prop, hr, qd_x)
+            P = Phi[0] @ self._P @ Phi[0].T + Qd[0]
         return S, P
 
     def _compose(self, S: NDArray, P: NDArray) -> NDArray:
@@ -315,6 +357,20 @@ class CovarianceTracker:
     def _enu(self, cov_a: NDArray) -> NDArray:
         Ta = self._T[:, self.active]
         return np.matmul(np.matmul(Ta, cov_a), Ta.T)
+
+    def _enu_composed(self, S: NDArray, P: NDArray) -> NDArray:
+        """``_enu(_compose(S, P))`` for stacks (W, ...), projected first (3 rows, not na)."""
+        Ta = self._T[:, self.active]
+        TS = np.matmul(Ta, S)                                        # (W, 3, nc)
+        out = np.matmul(np.matmul(Ta, P), Ta.T)
+        wTS = TS * self._sigma2
+        for a in range(3):                  # 3x3 per row as flat products: no tiny matmuls
+            for b in range(a, 3):
+                v = np.einsum("wi,wi->w", wTS[:, a], TS[:, b])
+                out[:, a, b] += v
+                if b != a:
+                    out[:, b, a] += v
+        return out
 
     def _locate(self, t_ns: ArrayLike) -> tuple[NDArray, NDArray]:
         """Grid step and remainder (samples) of the last IMU stamp ``<= t_ns``."""
@@ -355,18 +411,16 @@ class CovarianceTracker:
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
         out = np.empty((len(t), 3, 3))
         js, rs = self._locate(t)
+        on_grid = rs == 0
         i = 0
         while i < len(t):
-            if rs[i] == 0 and js[i] > self._j:
+            if on_grid[i] and js[i] > self._j:
                 # every on-grid time up to the next off-grid one, in one pass
-                k = i
-                while k < len(t) and rs[k] == 0:
-                    k += 1
-                want = js[i:k]
-                got = self._advance(int(want[-1]), want)
-                S = np.array([g[0] for g in got])
-                P = np.array([g[1] for g in got])
-                out[i:k] = self._enu(self._compose(S, P))
+                off = np.flatnonzero(~on_grid[i:])
+                k = i + (int(off[0]) if len(off) else len(t) - i)
+                want, back = np.unique(js[i:k], return_inverse=True)
+                S, P = self._advance(int(want[-1]), want)
+                out[i:k] = self._enu_composed(S, P)[back]
                 i = k
             else:
                 out[i] = self.position_covariance_enu(int(t[i]))

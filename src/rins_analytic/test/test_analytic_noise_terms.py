@@ -54,7 +54,6 @@ def test_each_term_is_off_in_the_deterministic_config_and_seen_by_the_tracker(te
     assert held.enabled and held.exact                   # the gimbal held: exact
     cov = held.position_covariance_enu(600 * 10**9)
     assert cov[0, 0] > 0 and cov[1, 1] > 0
-    white = term.process == WHITE
-    assert turning.exact == white                        # coloured terms: rotation ignored
-    if not white:
-        assert turning.approximations and turning.approximations[0].startswith(term.label)
+    assert turning.enabled and turning.exact             # turning too: block-frame states
+    coloured = [t.label for t in turning._terms]
+    assert coloured == ([] if term.process == WHITE else [term.label])

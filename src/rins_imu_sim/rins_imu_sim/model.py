@@ -42,7 +42,11 @@ terms are on), and every sequential state (Gauss-Markov biases, random walks,
 quantization remainders, the previous interval end) is carried by the model between
 calls, so a run split into chunks of any size gives bit-identical output. The
 per-sample arithmetic is one compiled kernel (numba via :mod:`rins_common.jit`;
-the interpreted code is the reference).
+the interpreted code is the reference). The kernel draws each stream's standard
+normals itself, one per sample and axis in that order: numba's support of
+``numpy.random.Generator`` runs numpy's own ziggurat on the same bit generator, so the
+sequence is exactly ``standard_normal((n, 3))`` per chunk (tested), about three times
+faster and with no (n, 3) array per stream.
 
 Gauss-Markov bias ``b`` (sigma, tau): exact discretisation
 ``b_k = phi b_{k-1} + sigma sqrt(1 - phi^2) n_k``, ``phi = exp(-dt / tau)``,
@@ -152,6 +156,10 @@ class ImuModel:
         # the noise streams drawn from: those of the terms switched on
         self._draws = frozenset(t.name for t in NOISE_TERMS
                                 if t.name in self._rng and t.si(self.effective) > 0)
+        # the kernel draws from the generators itself, sample by sample in (sample, axis)
+        # order: the same sequence as standard_normal((n, 3)) per chunk, no (n, 3) arrays
+        self._noise = _Noise._make(self._rng[name] for name in _Noise._fields)
+        self._noise_on = _Noise._make(name in self._draws for name in _Noise._fields)
         g, a = self.effective.gyro, self.effective.accel
         # the sequential state the kernel carries (the last stamp is checked here)
         self._state = np.zeros(1, dtype=STATE)
@@ -227,16 +235,12 @@ class ImuModel:
                              f"the previous one ended at {self._t_last} ns")
         if n == 0:
             return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
-        noise = _NO_NOISE if not self._draws else _Noise._make(
-            self._rng[name].standard_normal((n, 3)) if name in self._draws else _EMPTY
-            for name in _Noise._fields)
         out = _Out(dtheta=np.empty((n, 3)), dv=np.empty((n, 3)), temperature_degc=np.empty(n))
-        _kernel(t, dth, dv, self._p, noise, self._state, out, errors_only)
+        _kernel(t, dth, dv, self._p, self._noise, self._noise_on, self._state, out, errors_only)
         self._t_last = int(t[-1])
         return out.dtheta, out.dv, out.temperature_degc
 
 
-_EMPTY = np.zeros((0, 3))
 #: The noise terms by name (their keys, SI units and correlation times).
 _TERM = {t.name: t for t in NOISE_TERMS}
 
@@ -299,22 +303,20 @@ STATE = np.dtype([
 
 
 class _Noise(NamedTuple):
-    """Standard normal draws (N, 3) of each noise stream (:data:`STREAMS`), or (0, 3)
-    when its term is off; built by stream name, so a renamed stream fails loudly."""
+    """One field per noise stream (:data:`STREAMS`): its ``numpy.random.Generator``, or
+    (the kernel's ``on`` record) whether its term draws; built by stream name, so a
+    renamed stream fails loudly."""
 
-    gyro_arw: NDArray
-    gyro_bias_instability: NDArray
-    gyro_rrw: NDArray
-    accel_vrw: NDArray
-    accel_bias_instability: NDArray
+    gyro_arw: Any
+    gyro_bias_instability: Any
+    gyro_rrw: Any
+    accel_vrw: Any
+    accel_bias_instability: Any
 
 
 if set(_Noise._fields) != set(STREAMS) - {"constants"}:
     raise ImportError(f"rins_imu_sim.model: the kernel's noise record {_Noise._fields} does not "
                       f"match the noise streams {tuple(STREAMS)}")
-#: The draws of an IMU without noise.
-_NO_NOISE = _Noise._make(_EMPTY for _ in _Noise._fields)
-
 
 class _Out(NamedTuple):
     """What the kernel writes: one row per sample (the arrays :meth:`ImuModel.measure`
@@ -364,12 +366,14 @@ def _parameters(cfg: ImuConfig) -> NDArray:
 
 
 @njit
-def _kernel(t_ns, dth, dv, params, noise, state, out, errors_only):
+def _kernel(t_ns, dth, dv, params, noise, on, state, out, errors_only):
     """Per-sample error model (module doc) over N samples.
 
     ``t_ns`` (N+1,) int64, ``dth``, ``dv`` (N, 3) true increments; ``params`` the
-    :data:`PARAMETERS` record, ``noise`` a :class:`_Noise`; updates the :data:`STATE`
-    record ``state`` in place and writes ``out`` (:class:`_Out`).
+    :data:`PARAMETERS` record; ``noise`` a :class:`_Noise` of generators, drawn one
+    standard normal per sample and axis, in that order, when the matching field of
+    ``on`` is true; updates the :data:`STATE` record ``state`` in place and writes
+    ``out`` (:class:`_Out`).
     """
     g, a, tc = params[0]["gyro"], params[0]["accel"], params[0]["temperature"]
     b_g, s_g, asym_g = g["bias"], g["scale_factor"], g["asymmetry"]
@@ -384,6 +388,8 @@ def _kernel(t_ns, dth, dv, params, noise, state, out, errors_only):
     amp, period, t_ref = tc["daily_amplitude_degc"], tc["daily_period_s"], tc["reference_degc"]
     n_arw, n_gmg, n_rrw = noise.gyro_arw, noise.gyro_bias_instability, noise.gyro_rrw
     n_vrw, n_gma = noise.accel_vrw, noise.accel_bias_instability
+    has_arw, has_gmg, has_rrw = on.gyro_arw, on.gyro_bias_instability, on.gyro_rrw
+    has_vrw, has_gma = on.accel_vrw, on.accel_bias_instability
     s = state[0]
     gm_g, rrw_g, gm_a = s["gyro_gm"], s["gyro_rrw"], s["accel_gm"]
     rem_g, rem_a = s["gyro_remainder"], s["accel_remainder"]
@@ -393,21 +399,28 @@ def _kernel(t_ns, dth, dv, params, noise, state, out, errors_only):
     # (the same expression of the same time, so chunking cannot change it)
     e0 = math.exp(-(t_ns[0] / NS) / tau_w)
     dt_prev = -1.0
-    has_arw = n_arw.shape[0] > 0
-    has_gmg = n_gmg.shape[0] > 0
-    has_rrw = n_rrw.shape[0] > 0
-    has_vrw = n_vrw.shape[0] > 0
-    has_gma = n_gma.shape[0] > 0
     phi = 0.0
     q = 0.0
     phi_a = 0.0
     q_a = 0.0
     sqdt = 0.0
     inv_dt = 0.0
+    s_half = 0.0
+    w_dt = 0.0
     for k in range(dth.shape[0]):
         t0 = t_ns[k] / NS
         t1 = t_ns[k + 1] / NS
         dt = (t_ns[k + 1] - t_ns[k]) / NS
+        if dt != dt_prev:   # uniform stamps: computed once per chunk or rate
+            dt_prev = dt
+            sqdt = math.sqrt(dt)
+            inv_dt = 1.0 / dt
+            s_half = math.sin(0.5 * w_d * dt)
+            w_dt = w_d * dt
+            phi = math.exp(-dt / gm_tau_g)
+            q = gm_sig_g * math.sqrt(-math.expm1(-2.0 * dt / gm_tau_g))
+            phi_a = math.exp(-dt / gm_tau_a)
+            q_a = gm_sig_a * math.sqrt(-math.expm1(-2.0 * dt / gm_tau_a))
         # temperature: exact interval mean of the warm-up exponential and the swing
         e1 = math.exp(-t1 / tau_w)
         tmean = amb + rise - rise * tau_w * (e0 - e1) / dt
@@ -415,19 +428,10 @@ def _kernel(t_ns, dth, dv, params, noise, state, out, errors_only):
         e0 = e1
         if amp != 0.0:
             # mean of amp sin(w t) over [t0, t1] = amp (cos(w t0) - cos(w t1)) / (w dt)
-            tmean += amp * 2.0 * math.sin(0.5 * w_d * (t0 + t1)) * math.sin(0.5 * w_d * dt) \
-                / (w_d * dt)
+            tmean += amp * 2.0 * math.sin(0.5 * w_d * (t0 + t1)) * s_half / w_dt
             tend += amp * math.sin(w_d * t1)
         temp_out[k] = tend
         d_t = tmean - t_ref
-        if dt != dt_prev:   # uniform stamps: computed once per chunk or rate
-            dt_prev = dt
-            sqdt = math.sqrt(dt)
-            inv_dt = 1.0 / dt
-            phi = math.exp(-dt / gm_tau_g)
-            q = gm_sig_g * math.sqrt(-math.expm1(-2.0 * dt / gm_tau_g))
-            phi_a = math.exp(-dt / gm_tau_a)
-            q_a = gm_sig_a * math.sqrt(-math.expm1(-2.0 * dt / gm_tau_a))
         for i in range(3):
             # gyro i (eq. 4 and the added terms)
             x = dth[k, i]
@@ -438,16 +442,16 @@ def _kernel(t_ns, dth, dv, params, noise, state, out, errors_only):
                 e += mis_g[i, j] * yj + dyn_g[i, j] * abs(yj) * yj * inv_dt + gs_g[i, j] * dv[k, j]
             if has_gmg:
                 b0 = gm_g[i]
-                b1 = phi * b0 + q * n_gmg[k, i]
+                b1 = phi * b0 + q * n_gmg.standard_normal()
                 gm_g[i] = b1
                 e += 0.5 * (b0 + b1) * dt
             if has_rrw:
                 r0 = rrw_g[i]
-                r1 = r0 + rrw * sqdt * n_rrw[k, i]
+                r1 = r0 + rrw * sqdt * n_rrw.standard_normal()
                 rrw_g[i] = r1
                 e += 0.5 * (r0 + r1) * dt
             if has_arw:
-                e += arw * sqdt * n_arw[k, i]
+                e += arw * sqdt * n_arw.standard_normal()
             if errors_only:
                 out_g[k, i] = e
             else:
@@ -466,11 +470,11 @@ def _kernel(t_ns, dth, dv, params, noise, state, out, errors_only):
                 e += mis_a[i, j] * dv[k, j]
             if has_gma:
                 b0 = gm_a[i]
-                b1 = phi_a * b0 + q_a * n_gma[k, i]
+                b1 = phi_a * b0 + q_a * n_gma.standard_normal()
                 gm_a[i] = b1
                 e += 0.5 * (b0 + b1) * dt
             if has_vrw:
-                e += vrw * sqdt * n_vrw[k, i]
+                e += vrw * sqdt * n_vrw.standard_normal()
             if errors_only:
                 out_a[k, i] = e
             else:

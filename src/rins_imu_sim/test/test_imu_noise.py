@@ -215,3 +215,28 @@ def test_compiled_kernels_equal_the_interpreted_reference(monkeypatch):
     for c, i in zip(out_c, out_i):
         # IEEE arithmetic without fast-math: identical up to libm's exp/sin (<= 1 ulp)
         np.testing.assert_allclose(c, i, rtol=1e-15, atol=0)
+
+
+def test_kernel_draws_numpys_exact_sequence_per_stream():
+    """The kernel draws its standard normals itself (numba's Generator support); they
+    are exactly ``standard_normal((n, 3))`` of the stream's generator, chunk after chunk:
+    ARW alone with zero truth gives ``arw sqrt(dt) n_k`` to the bit."""
+    from rins_imu_sim.model import STREAMS
+
+    cfg = ImuConfig.from_dict({"seed": 11, "gyro": {"arw_deg_rth": 0.001},
+                               "accel": {"vrw_ug_rthz": 5.0}})
+    streams = np.random.SeedSequence(11).spawn(len(STREAMS))
+    ref = {name: np.random.Generator(np.random.PCG64(streams[STREAMS[name]]))
+           for name in ("gyro_arw", "accel_vrw")}
+    model = ImuModel(cfg)
+    dt = 0.01
+    k = 0
+    for n in (1, 2, 1000, 5):
+        t = sample_times_ns(100.0, k, k + n + 1)
+        k += n
+        z = np.zeros((n, 3))
+        g, a, _ = model.measure(t, z, z, errors_only=True)
+        np.testing.assert_array_equal(
+            g, 0.001 * DEG_RTH * np.sqrt(dt) * ref["gyro_arw"].standard_normal((n, 3)))
+        np.testing.assert_array_equal(
+            a, 5.0 * UG_RTHZ * np.sqrt(dt) * ref["accel_vrw"].standard_normal((n, 3)))

@@ -264,9 +264,13 @@ def test_covariance_type_says_what_is_approximated():
     fixed = load_scenario("paper-fig2-fixed", sets=["imu.gyro.bias_instability_deg_h=0.003"])
     t_rot = an.CovarianceTracker.from_scenario(rot)
     t_fix = an.CovarianceTracker.from_scenario(fixed)
-    assert t_rot.covariance_type == an.COVARIANCE_TYPE_APPROXIMATED
-    assert "bias instability" in t_rot.approximations[0]
+    # coloured terms are carried in block axes: exact with and without rotation
+    assert t_rot.covariance_type == an.COVARIANCE_TYPE_DIAGONAL_KNOWN
     assert t_fix.covariance_type == an.COVARIANCE_TYPE_DIAGONAL_KNOWN
+    quant = an.CovarianceTracker.from_scenario(load_scenario(
+        "paper-fig2", sets=["imu.gyro.arw_deg_rth=0.001", "imu.gyro.pulse_weight_arcsec=1"]))
+    assert quant.covariance_type == an.COVARIANCE_TYPE_APPROXIMATED
+    assert "quantization" in quant.approximations[0]
     none = an.CovarianceTracker.from_scenario(load_scenario("paper-fig2"))
     assert none.covariance_type == an.COVARIANCE_TYPE_UNKNOWN
     assert not none.position_covariance_enu(10 * NS).any()
