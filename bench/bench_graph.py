@@ -89,6 +89,10 @@ class CpuSampler(threading.Thread):
         return out
 
 
+#: Scenario keys added to the latency runs (--set).
+EXTRA_SETS: list[str] = []
+
+
 def _role(cmd: list[bytes]) -> str:
     text = b" ".join(cmd).decode(errors="replace")
     for exe, role in (("turntable_node", "turntable"), ("imu_sim_node", "imu_sim"),
@@ -202,6 +206,7 @@ def latency_case(duration_s: float, rate: float, output_hz: float, hops: bool = 
             proc = subprocess.run([*CLI, "run", "--duration", f"{duration_s:g}s",
                                    "--set", f"imu.rate_hz={rate:g}",
                                    "--set", f"ins.output_rate_hz={output_hz:g}", "--speed", "1",
+                                   *[a for kv in EXTRA_SETS for a in ("--set", kv)],
                                    "--bag", str(Path(tmp) / "bag")],
                                   env=_env(tag, domain), capture_output=True, text=True)
             sampler.stop.set()
@@ -286,6 +291,8 @@ def default_case() -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter runs (10 min / 30 s)")
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                    help="extra scenario key for the latency runs (e.g. turntable.tf_rate_hz=0)")
     ap.add_argument("--default", action="store_true", help="also time the default ./rins run")
     ap.add_argument("--latency-only", action="store_true", help="skip the speed run")
     ap.add_argument("--hops", action="store_true",
@@ -294,6 +301,7 @@ def main() -> int:
     ap.add_argument("--latency-output-hz", type=float, nargs="+", default=[20.0, 200.0],
                     help="INS output rates of the latency runs (default: 20 and 200 Hz)")
     args = ap.parse_args()
+    EXTRA_SETS.extend(args.sets)
     sp = None if args.latency_only else speed_case("600s" if args.quick else "1800s", 100.0)
     if sp is not None:
         print(f"speed   --speed max, IMU 100 Hz, {sp['duration']} recorded: "

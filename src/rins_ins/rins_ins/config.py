@@ -29,6 +29,9 @@ MECHANIZATION_WANDER = "wander"
 SECTION = Section("ins", (
     Key("output_rate_hz", 1.0, "rate of /rins/ins/{fix,odom,imu,error} in simulated time [Hz]",
         lo=0.0, lo_open=True, hi=2000.0),
+    Key("tf_rate_hz", 10.0, "most frequent /tf map -> rins_ins/base_link (the INS's estimate), "
+        "at output stamps [Hz]; 0 = no /tf (a viewer needs no more, and each message costs the "
+        "INS time on the latency path)", lo=0.0, hi=2000.0),
     Key("nav_frame", NAV_FRAME_BLOCK, "frame the strapdown equations integrate: block (the "
         "rotating IMU block, un-rotated for outputs only) or vehicle (increments un-rotated by "
         "the gimbal angles first)", kind="choice", choices=(NAV_FRAME_BLOCK, NAV_FRAME_VEHICLE)),
@@ -68,6 +71,7 @@ class InsConfig:
     """Validated INS configuration (see :data:`SECTION` for units and ranges)."""
 
     output_rate_hz: float = 1.0
+    tf_rate_hz: float = 10.0
     nav_frame: str = NAV_FRAME_BLOCK
     mechanization: str = MECHANIZATION_GEODETIC
     vertical: str = VERTICAL_HOLD

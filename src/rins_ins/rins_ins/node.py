@@ -185,6 +185,10 @@ class InsNode(Node):
         self._err_pub = self.create_publisher(NavError, topics.INS_ERROR, SAMPLE_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, SAMPLE_QOS)
         self._tf_pub = self.create_publisher(TFMessage, topics.TF, TF_QOS)
+        # /tf of the estimate at most at ins.tf_rate_hz: on the first output of each period
+        self._tf_period_ns = (int(round(NS / self.config.tf_rate_hz))
+                              if self.config.tf_rate_hz > 0 else 0)
+        self._next_tf_ns = 0
         self._ack_pub = self.create_publisher(FlowAck, topics.FLOW_ACK, ACK_QOS)
         self._input_subs = (
             self.create_subscription(Imu, topics.IMU_RAW, self._on_imu, SAMPLE_QOS),
@@ -376,9 +380,11 @@ class InsNode(Node):
                 t, pos_enu[m], sol.vel_n[m], sol.rot_n_vehicle[m], w_nv[m])))
             self._imu_pub.publish(fill(Imu(), outputs.imu_fields(
                 t, sol.rot_n_vehicle[m], sol.omega_iv_v[m], sol.f_v[m])))
-            sec, nsec = divmod(t, NS)
-            self._tf_pub.publish(tf_message(transform_msg(
-                sec, nsec, topics.FRAME_MAP, topics.FRAME_INS_VEHICLE, rot_map[m], pos_map[m])))
+            if self._tf_period_ns and t >= self._next_tf_ns:
+                self._next_tf_ns = t - t % self._tf_period_ns + self._tf_period_ns
+                sec, nsec = divmod(t, NS)
+                self._tf_pub.publish(tf_message(transform_msg(
+                    sec, nsec, topics.FRAME_MAP, topics.FRAME_INS_VEHICLE, rot_map[m], pos_map[m])))
             self._waiting.append((t, sol.lat_rad[m], sol.lon_rad[m], sol.height_m[m],
                                   sol.vel_n[m].copy(), sol.rot_n_vehicle[m].copy(), st,
                                   self._consumed + k + 1))
