@@ -74,7 +74,8 @@ from rins_common.ros_params import (
 from rins_common.ros_tf import tf_message, transform_msg
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
-from rins_kinematics.truth import Truth, truth_state
+from rins_kinematics.truth import truth_state
+from rins_kinematics.two_axis import truth_for
 from rins_msgs.msg import FlowAck, ImuErrorModel
 from rins_turntable import config as _turntable
 
@@ -126,7 +127,7 @@ class ImuSimNode(Node):
         self.turntable = _turntable.TurntableConfig.from_dict(tt_values, prefix="turntable")
         self.schedule = self.turntable.schedule()
         self.rate_hz = self.config.rate_hz
-        self.truth = Truth(self.schedule, self.site, self.config.lever_arm_m)
+        self.truth = truth_for(self.schedule, self.site, self.config.lever_arm_m)
         self.model = ImuModel(self.config)
 
         self._next_k = 1            # next IMU sample number

@@ -32,7 +32,8 @@ from rins_ins.navigator import Navigator, NavSolution
 from rins_ins.outputs import TruthSample, nav_errors
 from rins_ins.strapdown import NavState
 from rins_kinematics.schedule import GimbalSample
-from rins_kinematics.truth import Truth, VehicleTruth, truth_state, vehicle_truth_state
+from rins_kinematics.truth import VehicleTruth, truth_state, vehicle_truth_state
+from rins_kinematics.two_axis import truth_for
 from rins_kinematics.vehicle import Vehicle
 from rins_turntable.encoder import EncoderModel
 
@@ -159,7 +160,7 @@ class BatchEngine:
             else None
         self.imu = ImuModel(scenario.imu)
         if self.vehicle is None:
-            self.truth = Truth(self.schedule, scenario.site, scenario.imu.lever_arm_m)
+            self.truth = truth_for(self.schedule, scenario.site, scenario.imu.lever_arm_m)
             self.nav = Navigator(scenario.site, scenario.ins)
         else:
             self.truth = VehicleTruth(self.schedule, self.vehicle, scenario.imu.lever_arm_m)
