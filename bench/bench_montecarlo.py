@@ -101,6 +101,11 @@ def main() -> int:
     print(f"speed-up 2 vs 1 workers: {speedup:.2f}x (target >= {TARGET_SPEEDUP}x; "
           f"the machine's ceiling now {ceiling:.2f}x)")
     two = results[2]
+    # what the study costs when the cores are its own: every run's CPU on the workers
+    outside = max(0.0, two["wall_s"] - args.runs * two["run_mean_s"] / 2)
+    cpu_bound = TARGET_RUNS * two["run_cpu_s"] / 2 + outside
+    print(f"CPU-bound estimate of {TARGET_RUNS} runs on 2 otherwise idle cores: {cpu_bound:.0f} s "
+          f"({two['run_cpu_s']:.2f} s CPU per run, plus the study's time outside the runs)")
     if args.runs != TARGET_RUNS:
         per_run = two["wall_s"] / args.runs
         print(f"extrapolated to {TARGET_RUNS} runs with 2 workers: {per_run * TARGET_RUNS:.0f} s "

@@ -309,7 +309,7 @@ def test_two_runs_at_once(runs, tmp_path):
 def test_same_scenario_and_seed_give_identical_ins_payloads(runs):
     """navgrade (every error term and noise on), the same seed twice: the INS outputs
     are bit-identical, message by message."""
-    args = ("--scenario", "navgrade", "--set", "imu.seed=7")
+    args = ("--scenario", "navgrade", "--set", "imu.seed=7", "--set", "ins.alignment=truth")
     r1 = runs(*args, duration="20s", speed="max", name="one")
     assert r1.wait(START_S) == 0, r1.stderr
     r2 = runs(*args, duration="20s", speed="max", name="two")
@@ -320,7 +320,8 @@ def test_same_scenario_and_seed_give_identical_ins_payloads(runs):
         diff = [i for i, (x, y) in enumerate(zip(p1, p2)) if x != y]
         assert not diff, f"{topic}: {len(diff)} messages differ, first at {p1[diff[0]][0]} ns"
     # a different seed does change them (the comparison can fail)
-    r3 = runs("--scenario", "navgrade", "--set", "imu.seed=8", duration="20s", speed="max",
+    r3 = runs("--scenario", "navgrade", "--set", "imu.seed=8", "--set", "ins.alignment=truth",
+              duration="20s", speed="max",
               name="three")
     assert r3.wait(START_S) == 0, r3.stderr
     assert payloads(r3.bag, T.INS_ERROR) != payloads(r1.bag, T.INS_ERROR)

@@ -69,7 +69,17 @@ def results(out: Path) -> tuple[dict, dict, dict]:
         s.pop(key)
     runs = pq.read_table(out / "runs").sort_by([("run", "ascending")]).drop(["wall_s", "cpu_s", "worker"])
     series = pq.read_table(out / "series").sort_by([("run", "ascending"), ("t_s", "ascending")])
-    return s, runs.to_pydict(), series.to_pydict()
+    return _nan_as_text(s), _nan_as_text(runs.to_pydict()), _nan_as_text(series.to_pydict())
+
+
+def _nan_as_text(x):
+    """NaN (a checkpoint inside the self-alignment has no error) as a string, so that
+    equal results compare equal (NaN != NaN)."""
+    if isinstance(x, dict):
+        return {k: _nan_as_text(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_nan_as_text(v) for v in x]
+    return "nan" if isinstance(x, float) and x != x else x
 
 
 def count_runs(out: Path) -> int:

@@ -1,9 +1,11 @@
-"""ROS-free analytic error model of the rotational INS (Kim et al. 2018), in five modules:
+"""ROS-free analytic error model of the rotational INS (Kim et al. 2018), in six modules:
 
 * :mod:`~rins_analytic.dynamics`: the linear error equations (eqs. 1-2), their exact
   discretisation (Van Loan) and vectorised propagation, ``LinearErrorModel``;
 * :mod:`~rins_analytic.inputs`: the model's input, the IMU emulator's own sensor errors
   on the exact truth increments, rotated into ENU and summed per grid step;
+* :mod:`~rins_analytic.moving`: the moving vehicle's per-step dynamics
+  (``MovingErrorModel``);
 * :mod:`~rins_analytic.runner`: the linear model over a whole scenario
   (``run_linear_model``);
 * :mod:`~rins_analytic.covariance`: the covariance of the INS error from the sensor

@@ -85,16 +85,21 @@ def coloured_terms(imu: ImuConfig) -> list[ColouredTerm]:
     return out
 
 
-def block_attitudes(schedule, site: Site, rate_hz: float, k0: int, k1: int) -> NDArray:
+def block_attitudes(schedule, site: Site, rate_hz: float, k0: int, k1: int,
+                    vehicle=None) -> NDArray:
     """``C = rot_n_imu`` at the middles of samples ``k0+1 .. k1``, (k1 - k0, 3, 3).
 
     The same mid-sample attitude :class:`rins_analytic.inputs.TruthSamples` rotates the
-    deterministic errors with.
+    deterministic errors with: ``rot_n_vehicle rot_vehicle_imu(t)``, the vehicle's attitude
+    that of the site (static) or of ``vehicle`` (a moving
+    :class:`rins_kinematics.vehicle.Vehicle`) at the same instant.
     """
     t = sample_times_ns(rate_hz, k0, k1 + 1)
     tm = t[:-1] + (t[1:] - t[:-1]) // 2
     q_vi = schedule.rot_vehicle_imu(tm)
-    q = quat_mul(np.broadcast_to(site.rot_n_vehicle, q_vi.shape), q_vi)
+    q_nv = np.broadcast_to(site.rot_n_vehicle, q_vi.shape) if vehicle is None else \
+        vehicle.state(tm).rot_n_vehicle
+    q = quat_mul(q_nv, q_vi)
     return quat_to_dcm(q)
 
 
@@ -181,8 +186,9 @@ def augmented_steps(terms: list[ColouredTerm], C: NDArray, dt: float, phi_x: NDA
     dt : float
         Sample length [s].
     phi_x, gamma : (na, na), (na, 6)
-        The error model's transition and mean-input matrix over a step of ``h`` s.
-    qd_x : (na, na)
+        The error model's transition and mean-input matrix over a step of ``h`` s (or
+        one per step, (K, na, na) and (K, na, 6): the moving vehicle).
+    qd_x : (na, na) or (K, na, na)
         Discrete covariance of the white noise terms over the step.
 
     Returns
@@ -190,7 +196,7 @@ def augmented_steps(terms: list[ColouredTerm], C: NDArray, dt: float, phi_x: NDA
     Phi, Qd : (K, n, n)
         With ``n = na + 3 len(terms)``, states ``(x, b_1, b_2, ...)``, ``b`` in block axes.
     """
-    na = phi_x.shape[0]
+    na = phi_x.shape[-1]
     K = C.shape[0]
     n = na + 3 * len(terms)
     Phi = np.zeros((K, n, n))
@@ -201,10 +207,10 @@ def augmented_steps(terms: list[ColouredTerm], C: NDArray, dt: float, phi_x: NDA
     for i, term in enumerate(terms):
         r = slice(na + 3 * i, na + 3 * i + 3)
         A, Wuu, Wub, wbb = step_terms(C, term.phi, term.q, dt)
-        g = gamma[:, term.cols] / h                                   # (na, 3)
+        g = gamma[..., term.cols] / h                                 # ([K,] na, 3)
         Phi[:, :na, r] = np.matmul(g, A)
         Phi[:, r, r] = term.phi ** C.shape[1] * eye
-        Qd[:, :na, :na] += np.matmul(np.matmul(g, Wuu), g.T)
+        Qd[:, :na, :na] += np.matmul(np.matmul(g, Wuu), np.swapaxes(g, -1, -2))
         gW = np.matmul(g, Wub)
         Qd[:, :na, r] = gW
         Qd[:, r, :na] = np.swapaxes(gW, 1, 2)

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rins_common import earth
 from rins_common.config import MISALIGNMENT_KEYS
 from rins_common.conventions import (
     COVARIANCE_TYPE_APPROXIMATED,
@@ -23,7 +24,7 @@ from rins_common.conventions import (
     VERTICAL_HOLD,
 )
 from rins_common.site import Site
-from rins_common.timing import sample_counts
+from rins_common.timing import sample_counts, stamps_of
 from rins_imu_sim.config import (
     GAUSS_MARKOV,
     NOISE_TERMS,
@@ -35,6 +36,7 @@ from rins_imu_sim.config import (
     ImuConfig,
 )
 from rins_imu_sim.model import CONSTANT_TERMS
+from rins_kinematics.vehicle import Vehicle, VehicleConfig
 from rins_turntable.config import TurntableConfig
 
 from .block_noise import (
@@ -46,8 +48,18 @@ from .block_noise import (
     period_steps,
     propagate,
 )
-from .dynamics import LinearErrorModel, ModalPropagator, enu_from_position_states, van_loan_noise
+from .dynamics import (
+    I_DH,
+    I_DLAT,
+    I_DLON,
+    LinearErrorModel,
+    ModalPropagator,
+    enu_from_position_states,
+    van_loan_noise,
+)
 from .inputs import NavErrorInputs, TruthSamples, samples_per_step
+from .moving import MovingErrorModel, noise_steps, recursion, step_length_s
+from .runner import moving_vehicle
 
 
 def _unit_configs(imu: ImuConfig) -> list[tuple[str, float, ImuConfig]]:
@@ -157,6 +169,11 @@ class CovarianceTracker:
         As ``ins.vertical``.
     step_s : float
         Grid step [s], rounded to whole IMU samples.
+    vehicle : rins_kinematics.vehicle.Vehicle, optional
+        A moving vehicle: the same moving-base dynamics as the linear model
+        (:class:`rins_analytic.moving.MovingErrorModel`, one ``Phi_k``, ``Gamma_k``,
+        ``Qd_k`` per grid step) and the block attitude ``rot_n_vehicle(t)
+        rot_vehicle_imu(t)``; None: the static vehicle at the site (today's tracker).
 
     Examples
     --------
@@ -165,7 +182,7 @@ class CovarianceTracker:
     """
 
     def __init__(self, schedule, site: Site, imu: ImuConfig, vertical: str = VERTICAL_HOLD,
-                 step_s: float = 1.0):
+                 step_s: float = 1.0, vehicle=None):
         self.site = site
         self.rate_hz = float(imu.rate_hz)
         self.m = samples_per_step(self.rate_hz, step_s)
@@ -177,10 +194,14 @@ class CovarianceTracker:
         cols = _unit_configs(imu)
         self.constants = [c[0] for c in cols]
         self._sigma2 = np.array([c[1] for c in cols]) ** 2
-        shared = TruthSamples(schedule, site, self.rate_hz)
+        self._vehicle = vehicle
+        self._moving = None if vehicle is None else \
+            MovingErrorModel(vehicle, self.rate_hz, self.m, vertical)
+        shared = TruthSamples(schedule, site, self.rate_hz, vehicle=vehicle)
         self._inputs = [NavErrorInputs(schedule, site, c[2], self.m, shared) for c in cols]
         self._S = np.zeros((len(self.active), len(cols)))
-        self._input_period = period_steps(schedule, self.rate_hz, self.m)
+        self._input_period = None if vehicle is not None else \
+            period_steps(schedule, self.rate_hz, self.m)
         self._u_period: NDArray | None = None
         # noise: the active states augmented with the block-frame coloured states
         noise = noise_system(imu, self._model.G_active)
@@ -195,30 +216,56 @@ class CovarianceTracker:
             self._P[r, r] = term.var0 * np.eye(3)
         self._qd_x = van_loan_noise(self._model.F_active, self._Qc, self.h)[1]
         self._period = period_steps(schedule, self.rate_hz, self.m) if self._terms else 1
+        if vehicle is not None:
+            self._period = None         # the vehicle's motion does not repeat
         self._table: tuple[NDArray, NDArray] | None = None
         self._j = 0
         self._partial: dict[int, tuple] = {}
 
     @classmethod
-    def from_scenario(cls, scenario, step_s: float = 1.0) -> CovarianceTracker:
-        """Tracker for a validated :class:`rins_tools.scenario.Scenario`."""
+    def from_scenario(cls, scenario, step_s: float = 1.0, moving_base: bool = False
+                      ) -> CovarianceTracker:
+        """Tracker for a validated :class:`rins_tools.scenario.Scenario`.
+
+        ``moving_base``: on a moving vehicle (``vehicle.motion`` moored or transit), the
+        moving-base dynamics (``./rins analyze``); False (default): the static vehicle at
+        the site, what the INS publishes today in both paths (the emulated INS builds its
+        tracker with :meth:`from_sections` without ``vehicle``; the batch engine's bag
+        with this method; they must agree, see docs/analytic.md).
+        """
         return cls(scenario.turntable.schedule(), scenario.site, scenario.imu,
-                   scenario.ins.vertical, step_s)
+                   scenario.ins.vertical, step_s,
+                   moving_vehicle(scenario) if moving_base else None)
 
     @classmethod
     def from_sections(cls, site: dict | None, turntable: dict | None, imu: dict | None,
-                      vertical: str = VERTICAL_HOLD, step_s: float = 1.0
-                      ) -> CovarianceTracker:
-        """Tracker from the ``site``, ``turntable`` and ``imu`` mappings of a scenario
-        (e.g. the YAML latched on ``/rins/scenario``), validated by their packages.
+                      vertical: str = VERTICAL_HOLD, step_s: float = 1.0,
+                      vehicle: dict | None = None) -> CovarianceTracker:
+        """Tracker from the ``site``, ``turntable``, ``imu`` (and ``vehicle``) mappings of a
+        scenario (e.g. the YAML latched on ``/rins/scenario``), validated by their packages.
+        Without ``vehicle`` (or with ``motion: static``) the vehicle is the static one;
+        with a moving ``vehicle`` mapping, the moving-base dynamics.
 
         Use the scenario's ``imu`` section, with its sigmas: the effective values
         published on ``/rins/imu/error_model`` have the random constants drawn (their
         sigmas 0), which an INS does not know.
         """
         tt = TurntableConfig.from_dict(turntable)
-        return cls(tt.schedule(), Site.from_dict(site), ImuConfig.from_dict(imu), vertical,
-                   step_s)
+        st = Site.from_dict(site)
+        vc = VehicleConfig.from_dict(vehicle)
+        return cls(tt.schedule(), st, ImuConfig.from_dict(imu), vertical, step_s,
+                   Vehicle(vc, st) if vc.moving else None)
+
+    def seed(self, P0: ArrayLike) -> None:
+        """Start from the error-state covariance ``P0`` (9, 9) (:data:`STATE_NAMES` order,
+        phi of eq. (2) and dv in ENU) instead of zero: the self-alignment filter's
+        covariance at the end of the alignment (``rins_tools.emulated_ins.alignment_seed``).
+        Call before the first query; the held states' rows are ignored."""
+        if self._j:
+            raise ValueError("seed() must come before the first propagation")
+        na = len(self.active)
+        self._P[:na, :na] += np.asarray(P0, dtype=float)[np.ix_(self.active, self.active)]
+        self._noise = True              # the seeded covariance propagates even without noise
 
     # -- what is known ------------------------------------------------------------------
     @property
@@ -256,10 +303,13 @@ class CovarianceTracker:
             self._u_period = np.stack([src.steps(0, p) for src in self._inputs], axis=-1)
         return self._u_period[np.arange(j0, j1) % self._input_period]
 
-    def _run_constants(self, u: NDArray) -> NDArray:
+    def _run_constants(self, u: NDArray, mv: tuple | None = None) -> NDArray:
         """Sensitivities (K, na, nc) after each of K steps of mean input ``u`` (K, 6, nc):
         the modal propagator over chunks, the plain recursion for a few steps (the
-        online path: ``lfilter`` per mode costs more than the matrix products there)."""
+        online path: ``lfilter`` per mode costs more than the matrix products there);
+        on a moving vehicle the per-step ``(Phi, Gamma)`` of ``mv``."""
+        if mv is not None:
+            return recursion(mv[0], np.matmul(mv[1], u), self._S)
         prop = self._model.propagator(self.h)
         if len(u) > 4:
             return prop.run(u, self._S)
@@ -276,11 +326,27 @@ class CovarianceTracker:
         return augmented_steps(self._terms, C, 1.0 / self.rate_hz, prop.phi, prop.gamma, h,
                                qd_x)
 
-    def _tables(self, j0: int, j1: int) -> tuple[NDArray, NDArray, NDArray]:
+    def _moving_steps(self, k0: int, k1: int) -> tuple[NDArray, NDArray, NDArray]:
+        """``(Phi, Gamma, Qd_x)`` (K, ...) of the moving vehicle's grid steps over samples
+        ``k0 .. k1`` (whole steps of ``m`` samples, or one partial step)."""
+        ks = np.arange(k0, k1 + 1, self.m) if k1 - k0 >= self.m else np.array([k0, k1])
+        t = stamps_of(self.rate_hz, ks)
+        Phi, Gam, Fa = self._moving.discrete(t)
+        return Phi, Gam, noise_steps(Fa, self._Qc, step_length_s(t))
+
+    def _tables(self, j0: int, j1: int, mv: tuple | None = None
+                ) -> tuple[NDArray, NDArray, NDArray]:
         """``(Phi, Qd, idx)``: the augmented transition of grid step ``j0 + k`` is
-        ``Phi[idx[k]]`` (one table per period of the block attitudes, when there is one)."""
-        prop = self._model.propagator(self.h)
+        ``Phi[idx[k]]`` (one table per period of the block attitudes, when there is one;
+        on a moving vehicle one per step, from ``mv``)."""
         m = self.m
+        if mv is not None:
+            C = block_attitudes(self._schedule, self.site, self.rate_hz, j0 * m, j1 * m,
+                                self._vehicle)
+            Phi, Qd = augmented_steps(self._terms, C.reshape(j1 - j0, m, 3, 3),
+                                      1.0 / self.rate_hz, mv[0], mv[1], self.h, mv[2])
+            return Phi, Qd, np.arange(j1 - j0)
+        prop = self._model.propagator(self.h)
         if self._period is None:
             C = block_attitudes(self._schedule, self.site, self.rate_hz, j0 * m, j1 * m)
             Phi, Qd = self._steps(C.reshape(j1 - j0, m, 3, 3), prop, self.h, self._qd_x)
@@ -306,14 +372,16 @@ class CovarianceTracker:
             j0, jb = self._j, min(j1, self._j + chunk)
             sel = np.flatnonzero((want > j0) & (want <= jb))
             ks = want[sel] - j0 - 1                       # indices within the chunk
+            mv = None if self._moving is None else self._moving_steps(j0 * self.m,
+                                                                      jb * self.m)
             if self._inputs:
-                S_hist = self._run_constants(self._step_inputs(j0, jb) / self.h)
+                S_hist = self._run_constants(self._step_inputs(j0, jb) / self.h, mv)
                 S_out[sel] = S_hist[ks]
                 self._S = S_hist[-1]
             else:
                 S_out[sel] = self._S
             if self._noise:
-                Phi, Qd, idx = self._tables(j0, jb)
+                Phi, Qd, idx = self._tables(j0, jb, mv)
                 record = np.full(jb - j0, -1, dtype=np.int64)
                 record[ks] = sel
                 propagate(self._P, Phi, Qd, idx, record, na, P_out)
@@ -330,15 +398,22 @@ class CovarianceTracker:
             qd_x = van_loan_noise(self._model.F_active, self._Qc, hr)[1]
             self._partial[r] = (prop, qd_x, hr)
         prop, qd_x, hr = self._partial[r]
+        k0 = self._j * self.m
+        mv = None if self._moving is None else self._moving_steps(k0, k0 + r)
         S = self._S
         if self._inputs:
             u = np.stack([src.partial(self._j, r) for src in self._inputs], axis=-1)
-            S = prop.run(u / hr, self._S)[0]
+            S = prop.run(u / hr, self._S)[0] if mv is None else \
+                mv[0][0] @ self._S + mv[1][0] @ (u[0] / hr)
         P = self._P
         if self._noise:
-            k0 = self._j * self.m
-            C = block_attitudes(self._schedule, self.site, self.rate_hz, k0, k0 + r)
-            Phi, Qd = self._steps(C[None], prop, hr, qd_x)
+            C = block_attitudes(self._schedule, self.site, self.rate_hz, k0, k0 + r,
+                                self._vehicle)
+            if mv is None:
+                Phi, Qd = self._steps(C[None], prop, hr, qd_x)
+            else:
+                Phi, Qd = augmented_steps(self._terms, C[None], 1.0 / self.rate_hz, mv[0][0],
+                                          mv[1][0], hr, mv[2][0])
             P = Phi[0] @ self._P @ Phi[0].T + Qd[0]
         return S, P
 
@@ -354,15 +429,33 @@ class CovarianceTracker:
         out[..., idx[:, None], idx[None, :]] = cov_a
         return out
 
-    def _enu(self, cov_a: NDArray) -> NDArray:
-        Ta = self._T[:, self.active]
+    def _Ta(self, t_ns: ArrayLike) -> NDArray:
+        """State -> ENU position error [m] on the active states: (3, na) for the static
+        vehicle; on a moving one (W, 3, na) with the radii and latitude of the vehicle's
+        true position at the last IMU stamps ``<= t_ns`` (as the linear model and the INS's
+        errors convert)."""
+        if self._vehicle is None:
+            return self._T[:, self.active]
+        k = np.maximum(sample_counts(self.rate_hz, np.atleast_1d(t_ns)), 0)
+        st = self._vehicle.state(stamps_of(self.rate_hz, k))
+        rm_h, rn_h = earth.principal_radii(st.lat_rad, st.height_m)
+        T = np.zeros((len(k), 3, 9))
+        T[:, 0, I_DLON] = rn_h * np.cos(st.lat_rad)
+        T[:, 1, I_DLAT] = rm_h
+        T[:, 2, I_DH] = 1.0
+        return T[:, :, self.active]
+
+    def _enu(self, cov_a: NDArray, t_ns: int | None = None) -> NDArray:
+        Ta = self._Ta(t_ns)
+        if Ta.ndim == 3:
+            Ta = Ta[0]
         return np.matmul(np.matmul(Ta, cov_a), Ta.T)
 
-    def _enu_composed(self, S: NDArray, P: NDArray) -> NDArray:
+    def _enu_composed(self, S: NDArray, P: NDArray, t_ns: NDArray | None = None) -> NDArray:
         """``_enu(_compose(S, P))`` for stacks (W, ...), projected first (3 rows, not na)."""
-        Ta = self._T[:, self.active]
+        Ta = self._Ta(t_ns)
         TS = np.matmul(Ta, S)                                        # (W, 3, nc)
-        out = np.matmul(np.matmul(Ta, P), Ta.T)
+        out = np.matmul(np.matmul(Ta, P), np.swapaxes(Ta, -1, -2))
         wTS = TS * self._sigma2
         for a in range(3):                  # 3x3 per row as flat products: no tiny matmuls
             for b in range(a, 3):
@@ -396,7 +489,7 @@ class CovarianceTracker:
     def position_covariance_enu(self, t_ns: int) -> NDArray:
         """ENU position covariance (3, 3) [m^2] at ``t_ns`` (E, N, U; the
         ``NavSatFix.position_covariance`` order, row-major)."""
-        return self._enu(self._at(t_ns))
+        return self._enu(self._at(t_ns), t_ns)
 
     def __call__(self, t_ns: int) -> tuple[NDArray, int] | None:
         """The INS node's covariance source (``rins_ins.node.CovarianceSource``):
@@ -420,7 +513,9 @@ class CovarianceTracker:
                 k = i + (int(off[0]) if len(off) else len(t) - i)
                 want, back = np.unique(js[i:k], return_inverse=True)
                 S, P = self._advance(int(want[-1]), want)
-                out[i:k] = self._enu_composed(S, P)[back]
+                tw = stamps_of(self.rate_hz, want * self.m) if self._vehicle is not None \
+                    else None
+                out[i:k] = self._enu_composed(S, P, tw)[back]
                 i = k
             else:
                 out[i] = self.position_covariance_enu(int(t[i]))

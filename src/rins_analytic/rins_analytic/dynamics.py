@@ -3,7 +3,9 @@
 The paper's eqs. (1)-(2) (Kim et al. 2018; Titterton & Weston ch. 12, "phi-angle"
 form: errors expressed in the true ENU navigation frame), linearised about the
 moored vehicle: velocity zero, specific force ``f_n = (0, 0, g)``, WGS-84 radii and
-normal gravity from :mod:`rins_common.earth`.
+normal gravity from :mod:`rins_common.earth`. The same equations about a moving truth
+(velocity, time-varying specific force, latitude along the track) are
+:func:`moving_error_dynamics`, discretised per grid step by :mod:`rins_analytic.moving`.
 
 State (errors are INS - truth)
 ------------------------------
@@ -26,6 +28,23 @@ with the *same* schedule the IMU uses, :mod:`rins_analytic.inputs`)::
 (the terms of eq. (1)-(2) multiplied by the true velocity vanish at rest). With the
 vertical channel held (``ins.vertical: hold``, the default) ``dv_U = dh = 0`` and the
 model has seven states.
+
+Moving vehicle
+--------------
+About a moving truth (velocity ``v = vel_n``, specific force ``f_n``, ``w_in = w_ie +
+w_en``), :func:`moving_error_dynamics`::
+
+    phi'  = -w_in x phi + d_w_in - eps_n
+        d_w_in = d_w_ie + d_w_en,  d_w_ie = W (0, -sinL, cosL) dlat
+        d_w_en = (-dv_N / M + v_N dh / M^2,  dv_E / N - v_E dh / N^2,
+                  dv_E tanL / N + v_E dlat / (N cos^2 L) - v_E tanL dh / N^2)
+    dv'   = f_n x phi - (2 w_ie + w_en) x dv + v x (2 d_w_ie + d_w_en) + nabla_n + dg
+    dlat' = dv_N / M - v_N dh / M^2
+    dlon' = dv_E / (N cosL) + v_E tanL dlat / (N cosL) - v_E dh / (N^2 cosL)
+    dh'   = dv_U
+
+(the radii's own latitude derivatives, relative ``e^2 ~ 7e-3`` of terms already ``v / R``
+small, are neglected).
 
 Discretisation
 --------------
@@ -139,6 +158,93 @@ def error_dynamics(lat_rad: float, height_m: float = 0.0, vertical: str = VERTIC
     return F, G
 
 
+def moving_error_dynamics(lat_rad: ArrayLike, height_m: ArrayLike, vel_n: ArrayLike,
+                          f_n: ArrayLike, vertical: str = VERTICAL_HOLD) -> NDArray:
+    """State matrices ``F`` (K, 9, 9) of the INS on a moving vehicle at K instants.
+
+    The equations of the module doc's "Moving vehicle", linearised about the moving
+    truth. At rest with ``f_n = (0, 0, g)`` this is :func:`error_dynamics` bit for bit (a
+    test). The input matrix ``G`` is :func:`error_dynamics`' (constant).
+
+    Parameters
+    ----------
+    lat_rad, height_m : (K,) array_like
+        True geodetic latitude [rad] and height [m].
+    vel_n : (K, 3) array_like
+        True velocity over the Earth, ENU [m/s].
+    f_n : (K, 3) array_like
+        True specific force, ENU [m/s^2].
+    vertical : {"hold", "free"}
+        ``hold``: the rows of ``dv_U`` and ``dh`` are zero (their columns are kept: on a
+        moving vehicle the held channel's own error, ``-v_U`` and ``h_ref - h``, drives
+        the others through them).
+
+    Returns
+    -------
+    F : (K, 9, 9) ndarray
+    """
+    if vertical not in VERTICAL_MODES:
+        raise ValueError(f"vertical must be {VERTICAL_HOLD!r} or {VERTICAL_FREE!r}, "
+                         f"got {vertical!r}")
+    lat = np.atleast_1d(np.asarray(lat_rad, dtype=float))
+    h = np.broadcast_to(np.asarray(height_m, dtype=float), lat.shape)
+    v = np.broadcast_to(np.asarray(vel_n, dtype=float), lat.shape + (3,))
+    f = np.broadcast_to(np.asarray(f_n, dtype=float), lat.shape + (3,))
+    cl, tl = np.cos(lat), np.tan(lat)
+    rm_h, rn_h = earth.principal_radii(lat, h)
+    w_ie = earth.earth_rate_n(lat)
+    w_en = earth.transport_rate_n(lat, h, v)
+    d_ie, d_en = _rate_errors(lat, rm_h, rn_h, v)
+    F = np.zeros((len(lat), 9, 9))
+    F[:, PHI, PHI] = -skew(w_ie + w_en)
+    F[:, PHI, :] += d_ie + d_en
+    F[:, DV, PHI] = skew(f)
+    F[:, DV, DV] = -skew(2.0 * w_ie + w_en)
+    F[:, DV, :] += np.matmul(skew(v), 2.0 * d_ie + d_en)
+    dg_dh, dg_dlat = _gravity_gradients_v(lat, h)
+    F[:, 5, 8] -= dg_dh
+    F[:, 5, 6] -= dg_dlat
+    F[:, 6, 4] = 1.0 / rm_h
+    F[:, 6, 8] = -v[:, 1] / rm_h ** 2
+    F[:, 7, 3] = 1.0 / (rn_h * cl)
+    F[:, 7, 6] = v[:, 0] * tl / (rn_h * cl)
+    F[:, 7, 8] = -v[:, 0] / (rn_h ** 2 * cl)
+    F[:, 8, 5] = 1.0
+    if vertical == VERTICAL_HOLD:
+        F[:, list(HELD_STATES), :] = 0.0
+    return F
+
+
+def _rate_errors(lat: NDArray, rm_h: NDArray, rn_h: NDArray, v: NDArray
+                 ) -> tuple[NDArray, NDArray]:
+    """``d_w_ie`` and ``d_w_en`` as (K, 3, 9) matrices on the error state
+    (:func:`moving_error_dynamics`)."""
+    w = earth.OMEGA_IE
+    sl, cl, tl = np.sin(lat), np.cos(lat), np.tan(lat)
+    K = len(lat)
+    d_ie = np.zeros((K, 3, 9))
+    d_ie[:, 1, 6] = -w * sl
+    d_ie[:, 2, 6] = w * cl
+    d_en = np.zeros((K, 3, 9))
+    d_en[:, 0, 4] = -1.0 / rm_h
+    d_en[:, 0, 8] = v[:, 1] / rm_h ** 2
+    d_en[:, 1, 3] = 1.0 / rn_h
+    d_en[:, 1, 8] = -v[:, 0] / rn_h ** 2
+    d_en[:, 2, 3] = tl / rn_h
+    d_en[:, 2, 6] = v[:, 0] / (rn_h * cl * cl)
+    d_en[:, 2, 8] = -v[:, 0] * tl / rn_h ** 2
+    return d_ie, d_en
+
+
+def _gravity_gradients_v(lat: NDArray, h: NDArray) -> tuple[NDArray, NDArray]:
+    """:func:`_gravity_gradients` for arrays of latitude and height."""
+    dg_dh = earth.normal_gravity(lat, h + 0.5) - earth.normal_gravity(lat, h - 0.5)
+    dlat = 1e-4
+    dg_dlat = (earth.normal_gravity(lat + dlat, h)
+               - earth.normal_gravity(lat - dlat, h)) / (2 * dlat)
+    return dg_dh, dg_dlat
+
+
 def active_states(vertical: str) -> NDArray:
     """Indices of the states that evolve (all nine, or seven with the height held)."""
     if vertical == VERTICAL_HOLD:
@@ -211,7 +317,7 @@ class ModalPropagator:
         self.cond = cond
         self._b = self.Vinv @ self.gamma           # (n, m) complex
 
-    def run(self, u: NDArray, x0: NDArray) -> NDArray:
+    def run(self, u: NDArray, x0: NDArray, drive: NDArray | None = None) -> NDArray:
         """States after each of K steps.
 
         Parameters
@@ -220,6 +326,9 @@ class ModalPropagator:
             Mean input over each step (trailing axes: independent columns).
         x0 : (n, ...) ndarray
             State at the start of the first step.
+        drive : (K, n, ...) ndarray, optional
+            Added to the state at the end of each step (``x_{k+1} = Phi x_k + Gamma u_k +
+            drive_k``).
 
         Returns
         -------
@@ -233,6 +342,8 @@ class ModalPropagator:
         cols = u.shape[2:]
         u2 = u.reshape(K, u.shape[1], -1)                  # (K, m, C)
         b = np.matmul(self._b, u2)                         # (K, n, C) complex
+        if drive is not None:
+            b = b + np.matmul(self.Vinv, np.asarray(drive, dtype=float).reshape(K, -1, b.shape[2]))
         z0 = self.Vinv @ np.asarray(x0, dtype=float).reshape(len(self.lam), -1)
         z = np.empty(b.shape, dtype=complex)
         for i, lam in enumerate(self.lam):
@@ -306,7 +417,8 @@ class LinearErrorModel:
             self._props[key] = p
         return p
 
-    def step(self, incr: ArrayLike, h: float | None = None) -> NDArray:
+    def step(self, incr: ArrayLike, h: float | None = None, moments: ArrayLike | None = None
+             ) -> NDArray:
         """Advance over K grid steps and return the states at their ends.
 
         Parameters
@@ -316,6 +428,11 @@ class LinearErrorModel:
             and accelerometer error velocity [m/s] in ENU.
         h : float, optional
             Step length [s] (default ``step_s``; a shorter one for a final partial step).
+        moments : (K, 6) array_like, optional
+            First moments ``sum (h/2 - tau) a`` of the impulses ``a`` within each step
+            (``tau`` into the step): the state gets ``F G moment`` more than the step-mean
+            input gives, to first order in ``F h``
+            (:meth:`rins_analytic.inputs.NavErrorInputs.steps_with_moments`).
 
         Returns
         -------
@@ -323,7 +440,9 @@ class LinearErrorModel:
         """
         h = self.step_s if h is None else float(h)
         incr = np.asarray(incr, dtype=float)
-        xa = self.propagator(h).run(incr / h, self.x[self.active])
+        drive = None if moments is None else \
+            np.asarray(moments, dtype=float) @ (self._Fa @ self._Ga).T
+        xa = self.propagator(h).run(incr / h, self.x[self.active], drive)
         out = np.zeros((len(incr), 9))
         out[:, self.active] = xa
         if len(incr):
@@ -353,5 +472,5 @@ def enu_from_position_states(site: Site) -> NDArray:
 
 
 __all__ = ["STATE_NAMES", "PHI", "DV", "I_DLAT", "I_DLON", "I_DH", "I_DVU", "HELD_STATES",
-           "error_dynamics", "active_states", "van_loan", "van_loan_noise", "ModalPropagator",
+           "error_dynamics", "moving_error_dynamics", "active_states", "van_loan", "van_loan_noise", "ModalPropagator",
            "LinearErrorModel", "position_errors_m", "enu_from_position_states"]

@@ -9,11 +9,19 @@ with the attitude at its middle is accurate to ``(rate dt)^2 / 24 = 2e-7`` relat
 12 deg/s and 100 Hz. A grid step (:func:`samples_per_step` whole samples) sums its
 samples: the exact interval integral the discretisation of
 :mod:`rins_analytic.dynamics` takes.
+
+On a moving vehicle the truth is :class:`rins_kinematics.truth.VehicleTruth` and the
+attitude ``rot_n_vehicle(t) rot_vehicle_imu(t)`` (the vehicle's from
+:class:`rins_kinematics.vehicle.Vehicle`). With ``imu.lever_arm_m`` the accelerometers'
+lever-arm specific force (the simulator's truth with and without the lever arm) is an
+input too, with its first moments within each grid step (:meth:`NavErrorInputs._samples`).
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from rins_common.rotation import quat_mul, quat_rotate
 from rins_common.site import Site
@@ -21,6 +29,7 @@ from rins_common.timing import sample_times_ns
 from rins_common.units import NS
 from rins_imu_sim.config import NOISE_TERMS, ImuConfig, without_noise
 from rins_imu_sim.model import ImuModel, resolve_constants
+from rins_kinematics.truth import VehicleTruth
 from rins_kinematics.two_axis import truth_for
 
 
@@ -68,27 +77,78 @@ def _time_invariant(imu: ImuConfig) -> bool:
 class TruthSamples:
     """Exact truth increments and mid-sample attitudes of a block of IMU samples,
     the last block kept so that several error models (the covariance tracker's unit
-    constants) measuring the same samples share one truth computation."""
+    constants) measuring the same samples share one truth computation.
 
-    def __init__(self, schedule, site: Site, rate_hz: float):
+    Parameters
+    ----------
+    schedule, site : Schedule, Site
+    rate_hz : float
+    lever_arm_m : (3,) array_like
+        ``imu.lever_arm_m`` [m, block axes]: the accelerometers feel the lever-arm terms
+        of the turning gimbal (:class:`rins_kinematics.truth.Truth`'s own, centripetal,
+        tangential, Coriolis and the velocity steps at rate jumps), which an INS
+        navigating the rotation centre takes for specific force: an error input,
+        :meth:`lever_dv`. Zero by default (the paper).
+    vehicle : rins_kinematics.vehicle.Vehicle, optional
+        A moving vehicle: the truth is :class:`rins_kinematics.truth.VehicleTruth` and
+        the attitude ``rot_n_imu = rot_n_vehicle(t) rot_vehicle_imu(t)``; None: the
+        static vehicle at the site (``site.rot_n_vehicle``).
+    """
+
+    def __init__(self, schedule, site: Site, rate_hz: float,
+                 lever_arm_m: ArrayLike = (0.0, 0.0, 0.0), vehicle=None):
         self.schedule = schedule
         self.site = site
         self.rate_hz = float(rate_hz)
-        self._truth = truth_for(schedule, site)
+        self.vehicle = vehicle
+        self.lever_arm_m = np.array(lever_arm_m, dtype=float).reshape(3)
+        self.has_lever = bool(np.any(self.lever_arm_m != 0.0))
+        if vehicle is not None:
+            self._truth = VehicleTruth(schedule, vehicle, self.lever_arm_m)
+        else:
+            self._truth = truth_for(schedule, site, self.lever_arm_m)
+        # the rotation centre's truth: what the INS navigates
+        self._centre = truth_for(schedule, site) if self.has_lever else None
         self._last: tuple | None = None
 
-    def get(self, k0: int, k1: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        """``(t_ns (N+1,), dtheta_b (N, 3), dv_b (N, 3), rot_n_imu at the middles (N, 4))``
-        of samples ``k0+1 .. k1``."""
+    def _get(self, k0: int, k1: int) -> tuple:
         if self._last is not None and self._last[0] == (k0, k1):
             return self._last[1]
         t = sample_times_ns(self.rate_hz, k0, k1 + 1)
         dth, dv = self._truth.increments(t)
         tm = t[:-1] + (t[1:] - t[:-1]) // 2
         q_vi = self.schedule.rot_vehicle_imu(tm)
-        q = quat_mul(np.broadcast_to(self.site.rot_n_vehicle, q_vi.shape), q_vi)
-        self._last = ((k0, k1), (t, dth, dv, q))
-        return t, dth, dv, q
+        if self.vehicle is None:
+            q_nv = np.broadcast_to(self.site.rot_n_vehicle, q_vi.shape)
+        else:
+            q_nv = self.vehicle.state(tm).rot_n_vehicle
+        q = quat_mul(q_nv, q_vi)
+        lever = steps = None
+        if self.has_lever:
+            lever = dv - self._centre.increments(t)[1]
+            # the velocity steps where the gimbal rate jumps: Truth's own (the same
+            # boundaries and vectors the simulator's truth adds to dv)
+            steps = np.zeros_like(dv)
+            self._truth._add_rate_steps(t, steps)
+        self._last = ((k0, k1), (t, dth, dv, q, lever, steps))
+        return self._last[1]
+
+    def get(self, k0: int, k1: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """``(t_ns (N+1,), dtheta_b (N, 3), dv_b (N, 3), rot_n_imu at the middles (N, 4))``
+        of samples ``k0+1 .. k1``; ``dv_b`` is what the accelerometers feel (with the
+        lever arm)."""
+        return self._get(k0, k1)[:4]
+
+    def lever_dv(self, k0: int, k1: int) -> NDArray | None:
+        """The lever-arm part of ``dv_b`` (sensors minus rotation centre) of samples
+        ``k0+1 .. k1`` (N, 3) [m/s, block axes]; None without a lever arm."""
+        return self._get(k0, k1)[4]
+
+    def lever_steps(self, k0: int, k1: int) -> NDArray | None:
+        """The velocity steps ``d(omega) x r`` within :meth:`lever_dv` (N, 3), in the
+        samples whose intervals hold the rate jumps (zero elsewhere); None without a
+        lever arm."""
+        return self._get(k0, k1)[5]
 
 
 class NavErrorInputs:
@@ -111,21 +171,34 @@ class NavErrorInputs:
         Configuration used as is (pass :func:`deterministic_config` for the error run).
     samples_per_step : int
     truth : TruthSamples, optional
-        Shared with other inputs measuring the same samples.
+        Shared with other inputs measuring the same samples (default: one of this
+        ``imu``'s lever arm, on ``vehicle``).
+    vehicle : rins_kinematics.vehicle.Vehicle, optional
+        A moving vehicle (its motion is not periodic: no cycle is reused; nor with a
+        lever arm, see ``__init__``).
+
+    The lever-arm specific force of the truth (:meth:`TruthSamples.lever_dv`) is an
+    error: it is added to the accelerometer input.
     """
 
     #: Grid steps generated per block on the sequential path (bounds memory).
     BLOCK_STEPS = 1800
 
     def __init__(self, schedule, site: Site, imu: ImuConfig, samples_per_step: int,
-                 truth: TruthSamples | None = None):
+                 truth: TruthSamples | None = None, vehicle=None):
         self.schedule = schedule
         self.site = site
         self.imu = imu
         self.rate_hz = float(imu.rate_hz)
         self.m = int(samples_per_step)
-        self._truth = truth if truth is not None else TruthSamples(schedule, site, self.rate_hz)
-        self._period_steps = self._find_period() if _time_invariant(imu) else None
+        self._truth = truth if truth is not None else TruthSamples(
+            schedule, site, self.rate_hz, imu.lever_arm_m, vehicle)
+        # a moving vehicle's motion does not repeat with the cycle; with a lever arm the
+        # velocity step of a turn ending on the cycle boundary belongs to the next
+        # cycle's first sample, which the first cycle (starting at rest) lacks
+        periodic = (_time_invariant(imu) and self._truth.vehicle is None
+                    and not self._truth.has_lever)
+        self._period_steps = self._find_period() if periodic else None
         self._cache: NDArray | None = None
         self._model: ImuModel | None = None
         self._next_step = 0
@@ -150,39 +223,75 @@ class NavErrorInputs:
             return None
         return period_samples // self.m
 
-    def _samples(self, model: ImuModel, k0: int, k1: int) -> NDArray:
-        """ENU error increments (N, 6) of samples k0+1..k1 (rad, m/s)."""
+    def _samples(self, model: ImuModel, k0: int, k1: int) -> tuple[NDArray, NDArray | None]:
+        """ENU error increments (N, 6) of samples k0+1..k1 (rad, m/s) and, with a lever
+        arm, their first moments within their grid steps (N, 6), else None (``k0`` a grid
+        boundary).
+
+        The discretisation replaces the input within a step by its mean; an input ``a``
+        at ``tau`` into the step moves the state at the step's end by ``F G (h/2 - tau) a``
+        more (to first order in ``F h``, 1e-3). The sensor errors are small and slow
+        enough for that not to matter (module doc of :mod:`rins_analytic.dynamics`), but the
+        lever arm's specific force is neither: its velocity steps at the rate jumps
+        (impulses, ``tau`` the start of their sample) and the centripetal term turning
+        with the gimbal within a step move the position by millimetres a turn. So with a
+        lever arm the moments ``(h/2 - tau) a`` (``tau`` the sample's middle, or its start
+        for the steps) are returned and the model adds ``F G moment``
+        (:meth:`rins_analytic.dynamics.LinearErrorModel.step`).
+        """
         t, dth, dv, q = self._truth.get(k0, k1)
         dth_m, dv_m, _ = model.measure(t, dth, dv)
         out = np.empty((len(dth), 6))
         out[:, :3] = rotate_to_nav(q, dth_m - dth)
-        out[:, 3:] = rotate_to_nav(q, dv_m - dv)
-        return out
+        lever = self._truth.lever_dv(k0, k1)
+        err_dv = dv_m - dv if lever is None else dv_m - dv + lever
+        out[:, 3:] = rotate_to_nav(q, err_dv)
+        if lever is None:
+            return out, None
+        steps_n = rotate_to_nav(q, self._truth.lever_steps(k0, k1))
+        i = np.arange(len(dth))
+        tau = (t[:-1] - t[(i // self.m) * self.m]) / NS           # sample start in its step
+        dt = np.diff(t) / NS
+        half = 0.5 * self.m / self.rate_hz
+        moment = out * (half - tau - 0.5 * dt)[:, None]
+        moment[:, 3:] += steps_n * (0.5 * dt)[:, None]             # impulses at the start
+        return out, moment
 
     def _new_model(self) -> ImuModel:
         return ImuModel(self.imu)
 
     def steps(self, j0: int, j1: int) -> NDArray:
         """Summed increments of grid steps ``j0 .. j1 - 1``, shape (K, 6)."""
+        return self.steps_with_moments(j0, j1)[0]
+
+    def steps_with_moments(self, j0: int, j1: int) -> tuple[NDArray, NDArray | None]:
+        """:meth:`steps` and the summed impulse moments of those steps (K, 6) [m/s s], or
+        None when there are none (no lever arm; see :meth:`_samples`)."""
         if self._period_steps is not None:
             if self._cache is None:
                 P = self._period_steps
-                self._cache = grid_sum(self._samples(self._new_model(), 0, P * self.m), self.m)
+                self._cache = grid_sum(self._samples(self._new_model(), 0, P * self.m)[0],
+                                       self.m)
             idx = np.arange(j0, j1) % self._period_steps
-            return self._cache[idx]
+            return self._cache[idx], None
         if self._model is None or j0 != self._next_step:
             if j0 < self._next_step or self._model is None:
                 self._model, self._next_step = self._new_model(), 0
             if j0 > self._next_step:        # skip ahead (the model is sequential)
                 self.steps(self._next_step, j0)
-        out = []
+        out, moments = [], []
         j = j0
         while j < j1:
             jb = min(j1, j + self.BLOCK_STEPS)
-            out.append(grid_sum(self._samples(self._model, j * self.m, jb * self.m), self.m))
+            s, mom = self._samples(self._model, j * self.m, jb * self.m)
+            out.append(grid_sum(s, self.m))
+            if mom is not None:
+                moments.append(grid_sum(mom, self.m))
             j = jb
         self._next_step = j1
-        return np.concatenate(out) if out else np.zeros((0, 6))
+        if not out:
+            return np.zeros((0, 6)), None
+        return np.concatenate(out), (np.concatenate(moments) if moments else None)
 
     def partial(self, j: int, r: int) -> NDArray:
         """Increments of the first ``r`` samples of step ``j`` (a final partial step),
@@ -191,14 +300,14 @@ class NavErrorInputs:
         if self._period_steps is not None:
             P = self._period_steps
             jj = j % P
-            s = self._samples(self._new_model(), 0, jj * self.m + r)
+            s = self._samples(self._new_model(), 0, jj * self.m + r)[0]
             return s[jj * self.m:].sum(axis=0, keepdims=True)
         if self._model is None or self._next_step != j:
             self.steps(0, 0)
             self._model, self._next_step = self._new_model(), 0
             self.steps(0, j)
-        s = self._samples(self._model, j * self.m, j * self.m + r)
-        self._model = None          # the sequential model moved past a step boundary
+        # a copy measures the partial step: the sequential model stays at step j
+        s = self._samples(copy.deepcopy(self._model), j * self.m, j * self.m + r)[0]
         return s.sum(axis=0, keepdims=True)
 
 

@@ -17,11 +17,19 @@ model then runs the candidates as columns of the periodic modal algebra of
 :mod:`rins_analytic.schemes`. The cost is the peak horizontal radial error over the
 duration on the 1 s grid [m]; tested equal to the per-unit responses of the built-in
 schedule for yuan16.
+
+**Search.** Tasks (:class:`Visit`: :data:`ROUNDS` cost calls of :data:`BATCH` candidates
+in one (N, stop, turn) cell) go round-robin over the cells; a task depends only on the
+search seed, its place in that order and its cell's best before it (:func:`run_visit`),
+so the tasks of different cells run in any order or in parallel (an :data:`Executor`:
+:func:`run_serial` here, Dask in ``rins_tools.commands.optimize``) and the same seed and
+candidate budget give the same best everywhere.
 """
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -220,38 +228,151 @@ class Best:
     peak_m: float
 
 
-def search(cost: CostModel, steps: tuple[int, int], stops_s, turns_s, time_limit_s: float,
-           seed: int = 0, batch: int = 64, start: list[Best] | None = None) -> tuple[Best, dict]:
-    """Random restarts and local search (mutations of the best of each (N, stop, turn)
-    cell) until ``time_limit_s`` [s] of wall time; returns the best and statistics."""
-    rng = np.random.default_rng(seed)
-    t0 = time.perf_counter()
-    cells = [(n, s, t) for n in range(steps[0], steps[1] + 1) if n % 2 == 0 and n >= 2
-             for s in stops_s for t in turns_s]
-    best_of: dict[tuple, Best] = {}
-    for b in start or []:
-        key = (len(b.moves), b.stop_s, b.turn_s)
-        if key in cells:
-            best_of[key] = b
-    best = min(start or [], key=lambda b: b.peak_m, default=None)
+#: Candidates per cost call (the columns of one modal run) and cost calls per task.
+BATCH: int = 64
+ROUNDS: int = 4
+#: Probability that a round draws fresh random candidates instead of mutating the best.
+RESTART_P: float = 0.3
+
+
+@dataclass(frozen=True)
+class Visit:
+    """One task of the search: ``rounds`` cost calls of ``batch`` candidates in one
+    (N, stop, turn) cell, each round mutating the cell's best so far (or restarting).
+
+    Visit ``index`` k of a search over C cells is visit ``k // C`` of cell ``k % C``
+    (round-robin); its random stream is ``SeedSequence(seed, spawn_key=(cell, visit))``,
+    so what it draws depends on the search seed and its place alone, never on which
+    process runs it or when.
+    """
+
+    index: int
+    cell_index: int
+    visit: int
+    cell: tuple[int, int, int]          # (steps, stop_s, turn_s)
+    seed: int
+    batch: int = BATCH
+    rounds: int = ROUNDS
+
+    @property
+    def candidates(self) -> int:
+        return self.batch * self.rounds
+
+
+def search_cells(steps: tuple[int, int], stops_s, turns_s) -> list[tuple[int, int, int]]:
+    """The (N, stop [s], turn [s]) cells of the space: even N >= 2 in ``steps``, largest
+    first (a 2N-step cycle holds every N-step one repeated twice, so the larger spaces are
+    searched first), then stops, then turns."""
+    return [(n, int(s), int(t)) for n in range(steps[1], steps[0] - 1, -1)
+            if n % 2 == 0 and n >= 2 for s in stops_s for t in turns_s]
+
+
+def plan_visits(cells: list[tuple[int, int, int]], seed: int, max_tasks: int | None = None,
+                batch: int = BATCH, rounds: int = ROUNDS) -> Iterator[Visit]:
+    """The search's tasks in order, round-robin over ``cells`` (endless without
+    ``max_tasks``)."""
     k = 0
-    while time.perf_counter() - t0 < time_limit_s or k < len(cells):
-        n, s, t = cells[k % len(cells)]
+    while max_tasks is None or k < max_tasks:
+        c = k % len(cells)
+        yield Visit(k, c, k // len(cells), cells[c], int(seed), batch, rounds)
         k += 1
-        cur = best_of.get((n, s, t))
-        cand = (random_closed(rng, batch, n) if cur is None or rng.random() < 0.3
-                else mutate(rng, cur.moves, batch))
+
+
+def run_visit(cost: CostModel, visit: Visit, parent: Best | None) -> Best:
+    """The cell's best after ``visit`` given its best before (``parent``, None at first).
+
+    The unit of work of the search (a Dask task with ``--workers``/``--scheduler``); a
+    pure function of its arguments.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(
+        visit.seed, spawn_key=(visit.cell_index, visit.visit)))
+    n, s, t = visit.cell
+    cur = parent
+    for _ in range(visit.rounds):
+        cand = (random_closed(rng, visit.batch, n) if cur is None or rng.random() < RESTART_P
+                else mutate(rng, cur.moves, visit.batch))
         pk = cost.peaks(cand, s, t)
         i = int(np.argmin(pk))
         if cur is None or pk[i] < cur.peak_m:
-            best_of[(n, s, t)] = Best(cand[i].copy(), s, t, float(pk[i]))
-            if best is None or pk[i] < best.peak_m:
-                best = best_of[(n, s, t)]
+            cur = Best(cand[i].copy(), s, t, float(pk[i]))
+    return cur
+
+
+#: ``executor(cost, visits, best_of, stop) -> tasks run``: runs the visits in order (each
+#: after its cell's previous one), updates ``best_of`` (cell index -> Best) and stops
+#: submitting when ``stop()`` is true (after at least one task).
+Executor = Callable[[CostModel, Iterator[Visit], dict[int, Best], Callable[[], bool]], int]
+
+
+def run_serial(cost: CostModel, visits: Iterator[Visit], best_of: dict[int, Best],
+               stop: Callable[[], bool]) -> int:
+    """The in-process :data:`Executor`."""
+    done = 0
+    for v in visits:
+        if done and stop():
+            break
+        best_of[v.cell_index] = run_visit(cost, v, best_of.get(v.cell_index))
+        done += 1
+    return done
+
+
+def search(cost: CostModel, steps: tuple[int, int], stops_s, turns_s, time_limit_s: float,
+           seed: int = 0, batch: int = BATCH, start: list[Best] | None = None, *,
+           candidates: int | None = None, rounds: int = ROUNDS,
+           executor: Executor | None = None) -> tuple[Best, dict]:
+    """Random restarts and local search in every (N, stop, turn) cell, round-robin.
+
+    Parameters
+    ----------
+    cost : CostModel
+    steps : (lo, hi)
+        Step counts per cycle (even ones are searched).
+    stops_s, turns_s : sequences of int
+        Stop and turn times [s].
+    time_limit_s : float
+        Wall time [s] after which no new task starts (``math.inf``: none).
+    seed : int
+        Search seed (:class:`Visit`).
+    start : list of Best
+        Candidates known before (e.g. yuan16); each seeds its cell, and the result is
+        never worse than the best of them.
+    candidates : int, optional
+        Budget: ``ceil(candidates / (batch * rounds))`` tasks. With it (and a time limit
+        that does not stop the search first) the best depends on ``seed`` and the space
+        only, not on the executor or the number of its workers.
+    executor : Executor, optional
+        Where the tasks run (default :func:`run_serial`).
+
+    Returns
+    -------
+    best : Best
+    stats : dict
+        ``evaluations`` (candidates of the tasks run), ``tasks``, ``wall_s``,
+        ``per_minute``, ``cells``, ``stopped_by`` ("candidates" or "time_limit").
+    """
+    t0 = time.perf_counter()
+    cells = search_cells(steps, stops_s, turns_s)
+    for t in sorted({c[2] for c in cells}):
+        cost.primitives(t)                      # once, before the cost travels to workers
+    best_of: dict[int, Best] = {}
+    for b in start or []:
+        key = (len(b.moves), b.stop_s, b.turn_s)
+        if key in cells:
+            best_of[cells.index(key)] = b
+    per_task = batch * rounds
+    max_tasks = None if candidates is None else max(1, -(-int(candidates) // per_task))
+    done = (executor or run_serial)(
+        cost, plan_visits(cells, seed, max_tasks, batch, rounds), best_of,
+        lambda: time.perf_counter() - t0 >= time_limit_s)
+    pool = list(start or []) + [best_of[i] for i in sorted(best_of)]
+    best = min(pool, key=lambda b: b.peak_m)
     wall = time.perf_counter() - t0
-    return best, {"evaluations": cost.evaluations, "wall_s": wall,
-                  "per_minute": 60.0 * cost.evaluations / max(wall, 1e-9),
-                  "cells": len(cells)}
+    return best, {"evaluations": done * per_task, "tasks": done, "wall_s": wall,
+                  "per_minute": 60.0 * done * per_task / max(wall, 1e-9), "cells": len(cells),
+                  "candidates_per_task": per_task,
+                  "stopped_by": "candidates" if done == max_tasks else "time_limit"}
 
 
 __all__ = ["MOVES", "deterministic_set", "schedule_of", "moves_of", "Primitives", "CostModel",
-           "parse_steps", "random_closed", "mutate", "Best", "search"]
+           "parse_steps", "random_closed", "mutate", "Best", "BATCH", "ROUNDS", "Visit",
+           "search_cells", "plan_visits", "run_visit", "Executor", "run_serial", "search"]

@@ -16,12 +16,25 @@ from numpy.typing import NDArray
 
 from rins_common import earth
 from rins_common.conventions import VERTICAL_HOLD
+from rins_common.errors import UserError
 from rins_common.site import Site
 from rins_common.timing import stamps_of
-from rins_common.units import ARCSEC, NMI, NS
+from rins_common.units import ARCSEC, DEG, NMI, NS
+from rins_kinematics.vehicle import Vehicle
 
-from .dynamics import DV, HELD_STATES, I_DH, I_DLAT, I_DLON, PHI, LinearErrorModel, position_errors_m
+from .dynamics import (
+    DV,
+    HELD_STATES,
+    I_DH,
+    I_DLAT,
+    I_DLON,
+    I_DVU,
+    PHI,
+    LinearErrorModel,
+    position_errors_m,
+)
 from .inputs import NavErrorInputs, deterministic_config, samples_per_step
+from .moving import MovingErrorModel, position_errors_along
 
 
 def initial_state(site: Site, ins) -> NDArray:
@@ -89,13 +102,21 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     Parameters
     ----------
     scenario : rins_tools.scenario.Scenario
-        Validated scenario (site, turntable, imu, ins sections are used).
+        Validated scenario (site, turntable, imu, ins and, when present, vehicle sections
+        are used). A moving vehicle (``vehicle.motion`` moored or transit) runs the
+        moving-base model (:mod:`rins_analytic.moving`); the static one today's.
     duration_s : float, optional
         Default: the scenario's ``duration_s``.
     step_s : float
         Grid step [s]; rounded to whole IMU samples.
     chunk_steps : int
         Grid steps per vectorised chunk (bounds memory; the result does not depend on it).
+
+    Raises
+    ------
+    rins_common.errors.UserError
+        A track that comes within :data:`POLE_MARGIN_DEG` of a pole (the error state's
+        longitude and ENU frame are singular there).
     """
     t_start = time.perf_counter()
     site, ins, imu = scenario.site, scenario.ins, scenario.imu
@@ -104,23 +125,80 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     m = samples_per_step(rate, step_s)
     n_samples = int(round(dur * rate))
     n_full, rem = divmod(n_samples, m)
-    inputs = NavErrorInputs(scenario.turntable.schedule(), site, deterministic_config(imu), m)
-    model = LinearErrorModel(site, m / rate, ins.vertical, initial_state(site, ins))
-    states = [model.x[None, :].copy()]
-    for j0 in range(0, n_full, chunk_steps):
-        j1 = min(n_full, j0 + chunk_steps)
-        states.append(model.step(inputs.steps(j0, j1)))
+    vehicle = moving_vehicle(scenario)
+    inputs = NavErrorInputs(scenario.turntable.schedule(), site, deterministic_config(imu), m,
+                            vehicle=vehicle)
     knots = np.arange(0, n_full + 1, dtype=np.int64) * m
     if rem:
-        states.append(model.step(inputs.partial(n_full, rem), h=rem / rate))
         knots = np.append(knots, n_samples)
-    x = np.concatenate(states)
     t_ns = stamps_of(rate, knots)       # grid times = stamps of every m-th sample
-    north, east, up = position_errors_m(site, x)
+    if vehicle is None:
+        x = _run_static(site, ins, inputs, m / rate, n_full, rem, chunk_steps)
+        north, east, up = position_errors_m(site, x)
+    else:
+        _check_pole(vehicle, t_ns)
+        x = _run_moving(vehicle, ins, inputs, rate, m, t_ns, n_full, rem, chunk_steps)
+        north, east, up = position_errors_along(vehicle, t_ns, x)
     return LinearModelResult(t_ns=t_ns, states=x, north_m=north, east_m=east, up_m=up,
                              lat_error_arcsec=x[:, I_DLAT] / ARCSEC,
                              lon_error_arcsec=x[:, I_DLON] / ARCSEC,
                              wall_s=time.perf_counter() - t_start)
 
 
-__all__ = ["initial_state", "LinearModelResult", "run_linear_model"]
+#: Closest approach to a pole the linear model accepts [deg of latitude].
+POLE_MARGIN_DEG: float = 1.0
+
+
+def moving_vehicle(scenario) -> Vehicle | None:
+    """The scenario's :class:`rins_kinematics.vehicle.Vehicle` when it moves, else None
+    (also for scenario-like objects without a ``vehicle`` section)."""
+    cfg = getattr(scenario, "vehicle", None)
+    if cfg is None or not cfg.moving:
+        return None
+    return Vehicle(cfg, scenario.site)
+
+
+def _check_pole(vehicle: Vehicle, t_ns: NDArray) -> None:
+    lat = vehicle.state(t_ns[:: max(1, len(t_ns) // 4000)]).lat_rad
+    top = float(np.max(np.abs(lat)))
+    if top > (90.0 - POLE_MARGIN_DEG) * DEG:
+        raise UserError(
+            f"vehicle: the track reaches latitude {top / DEG:.2f} deg; the linear error model "
+            f"(latitude/longitude errors in the ENU frame) is singular at the poles; allowed: "
+            f"tracks that stay below {90.0 - POLE_MARGIN_DEG:g} deg of latitude")
+
+
+def _run_static(site: Site, ins, inputs: NavErrorInputs, h: float, n_full: int, rem: int,
+                chunk_steps: int) -> NDArray:
+    """Today's model: the moored vehicle, constant dynamics (states (K+1, 9))."""
+    model = LinearErrorModel(site, h, ins.vertical, initial_state(site, ins))
+    rate = inputs.rate_hz
+    states = [model.x[None, :].copy()]
+    for j0 in range(0, n_full, chunk_steps):
+        j1 = min(n_full, j0 + chunk_steps)
+        incr, moments = inputs.steps_with_moments(j0, j1)
+        states.append(model.step(incr, moments=moments))
+    if rem:
+        states.append(model.step(inputs.partial(n_full, rem), h=rem / rate))
+    return np.concatenate(states)
+
+
+def _run_moving(vehicle: Vehicle, ins, inputs: NavErrorInputs, rate: float, m: int,
+                t_ns: NDArray, n_full: int, rem: int, chunk_steps: int) -> NDArray:
+    """The moving-base model (:class:`rins_analytic.moving.MovingErrorModel`)."""
+    model = MovingErrorModel(vehicle, rate, m, ins.vertical, initial_state(vehicle.site, ins),
+                             held_to_site=not getattr(ins, "external_height", False))
+    states = [model.x[None, :].copy()]
+    if model.forced_vertical:
+        states[0][0, I_DVU] = -vehicle.state(t_ns[:1]).vel_n[0, 2]
+        states[0][0, I_DH] = vehicle.site.height_m - vehicle.state(t_ns[:1]).height_m[0]
+    for j0 in range(0, n_full, chunk_steps):
+        j1 = min(n_full, j0 + chunk_steps)
+        states.append(model.step(inputs.steps(j0, j1), t_ns[j0:j1 + 1]))
+    if rem:
+        states.append(model.step(inputs.partial(n_full, rem), t_ns[n_full:n_full + 2]))
+    return np.concatenate(states)
+
+
+__all__ = ["initial_state", "LinearModelResult", "run_linear_model", "moving_vehicle",
+           "POLE_MARGIN_DEG"]

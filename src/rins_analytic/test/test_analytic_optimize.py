@@ -72,3 +72,28 @@ def test_bad_steps(text, match):
     with pytest.raises(UserError, match=match):
         op.parse_steps(text)
     assert op.parse_steps("4-16") == (4, 16) and op.parse_steps("8") == (8, 8)
+
+
+def test_search_result_does_not_depend_on_the_order_of_cells():
+    """The search's tasks depend on the seed, their place and their cell's previous best
+    only: an executor that runs the cells one after the other, last cell first (as a
+    cluster might), gives the round-robin in-process result exactly, with a candidate
+    budget."""
+    cost = op.CostModel(SITE, op.deterministic_set(IMU), 1800.0)
+
+    def by_cell_reversed(cost, visits, best_of, stop):
+        todo = list(visits)
+        for v in sorted(todo, key=lambda v: (-v.cell_index, v.visit)):
+            best_of[v.cell_index] = op.run_visit(cost, v, best_of.get(v.cell_index))
+        return len(todo)
+
+    kw = dict(steps=(4, 6), stops_s=[10, 30], turns_s=[15], time_limit_s=float("inf"),
+              candidates=9 * op.BATCH * op.ROUNDS)
+    a, sa = op.search(cost, seed=3, **kw)
+    b, sb = op.search(cost, seed=3, executor=by_cell_reversed, **kw)
+    assert sa["cells"] == 4 and sa["tasks"] == sb["tasks"] == 9
+    assert sa["stopped_by"] == "candidates" and sa["evaluations"] == 9 * 256
+    assert (a.stop_s, a.turn_s, a.peak_m) == (b.stop_s, b.turn_s, b.peak_m)
+    assert np.array_equal(a.moves, b.moves)
+    v = next(op.plan_visits(op.search_cells((4, 6), [10, 30], [15]), 3))
+    assert op.run_visit(cost, v, None).peak_m == op.run_visit(cost, v, None).peak_m

@@ -80,10 +80,10 @@ def declare_section(node: Node, section: Section, prefix: str = "") -> dict[str,
                 sub[m] = p.value
             value: Any = sub
         else:
-            default = key.default
-            if key.kind == "vec3":
+            default = key.default       # None: "derived from other keys" (NOT_SET)
+            if key.kind == "vec3" and default is not None:
                 default = [float(v) for v in default]
-            elif key.kind == "float":
+            elif key.kind == "float" and default is not None:
                 default = float(default)
             p = node.declare_parameter(name, default, _descriptor(key, name))
             value = p.value

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -10,6 +10,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import earth
 from .config import Key, Section, parse
+from .gravity_field import SECTION as GRAVITY_SECTION
+from .gravity_field import GravityConfig
 from .rotation import dcm_to_quat, quat_to_dcm
 from .units import DEG
 
@@ -18,6 +20,7 @@ SECTION = Section("site", (
         lo=-90.0, hi=90.0),
     Key("longitude_deg", 127.0, "longitude of the moored vehicle [deg]", lo=-180.0, hi=360.0),
     Key("height_m", 0.0, "height above the WGS-84 ellipsoid [m]", lo=-1000.0, hi=20000.0),
+    GRAVITY_SECTION,
 ), doc="Where the vehicle is moored: level, heading east, at rest on the Earth.")
 
 
@@ -33,6 +36,13 @@ class Site:
     latitude_deg: float = 36.0
     longitude_deg: float = 127.0
     height_m: float = 0.0
+    #: the actual gravity field of the truth (``site.gravity.*``; normal by default)
+    gravity: GravityConfig = field(default_factory=GravityConfig)
+
+    def __post_init__(self) -> None:
+        # parsed scenario values carry the sub-section as a mapping
+        if isinstance(self.gravity, Mapping):
+            object.__setattr__(self, "gravity", GravityConfig.from_values(self.gravity))
 
     @property
     def lat_rad(self) -> float:
@@ -80,4 +90,5 @@ class Site:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "site") -> Site:
-        return cls(**parse(SECTION, data, prefix))
+        v = parse(SECTION, data, prefix)
+        return cls(gravity=GravityConfig.from_values(v.pop("gravity"), f"{prefix}.gravity"), **v)

@@ -31,6 +31,13 @@ INS_FIX = "/rins/ins/fix"
 INS_ODOM = "/rins/ins/odom"
 INS_IMU = "/rins/ins/imu"
 INS_ERROR = "/rins/ins/error"
+#: The INS's external height reference (``ins.height_reference: external``; published by
+#: imu_sim_node just before each IMU sample): ``geometry_msgs/PointStamped``, one per IMU
+#: sample at its stamp,
+#: frame base_link, ``point.z`` = height above the WGS-84 ellipsoid [m] (truth plus
+#: ``ins.height_reference_noise_m``: ``rins_imu_sim.height_reference``); the INS pairs it
+#: with the IMU sample of the same stamp (NaN, the loop coasting, when it is missing).
+HEIGHT_REFERENCE = "/rins/aiding/height"
 SCENARIO = "/rins/scenario"
 FLOW_ACK = "/rins/flow/ack"
 DIAGNOSTICS = "/diagnostics"

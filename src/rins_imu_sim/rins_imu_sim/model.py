@@ -43,10 +43,10 @@ quantization remainders, the previous interval end) is carried by the model betw
 calls, so a run split into chunks of any size gives bit-identical output. The
 per-sample arithmetic is one compiled kernel (numba via :mod:`rins_common.jit`;
 the interpreted code is the reference). The kernel draws each stream's standard
-normals itself, one per sample and axis in that order: numba's support of
-``numpy.random.Generator`` runs numpy's own ziggurat on the same bit generator, so the
-sequence is exactly ``standard_normal((n, 3))`` per chunk (tested), about three times
-faster and with no (n, 3) array per stream.
+normals itself, one per sample and axis in that order, with numpy's PCG64 step and
+ziggurat compiled inline (:mod:`rins_imu_sim.pcg64`, the stream's state carried as a
+uint64 array), so the sequence is exactly ``standard_normal((n, 3))`` per chunk (tested),
+with no (n, 3) array per stream and about half the cost of numba's ``Generator`` calls.
 
 Gauss-Markov bias ``b`` (sigma, tau): exact discretisation
 ``b_k = phi b_{k-1} + sigma sqrt(1 - phi^2) n_k``, ``phi = exp(-dt / tau)``,
@@ -77,6 +77,7 @@ from rins_common.jit import njit
 from rins_common.units import ARCSEC, DEG_H, DEG_S, G0, NS, PPM, UG
 
 from .config import NOISE_TERMS, AccelConfig, GyroConfig, ImuConfig, TemperatureConfig
+from .pcg64 import standard_normal, stream_of
 
 #: Child index of each generator under ``SeedSequence(imu.seed)``: the random constants'
 #: and one per noise term that draws (``NoiseTerm.stream`` of
@@ -156,9 +157,6 @@ class ImuModel:
         # the noise streams drawn from: those of the terms switched on
         self._draws = frozenset(t.name for t in NOISE_TERMS
                                 if t.name in self._rng and t.si(self.effective) > 0)
-        # the kernel draws from the generators itself, sample by sample in (sample, axis)
-        # order: the same sequence as standard_normal((n, 3)) per chunk, no (n, 3) arrays
-        self._noise = _Noise._make(self._rng[name] for name in _Noise._fields)
         self._noise_on = _Noise._make(name in self._draws for name in _Noise._fields)
         g, a = self.effective.gyro, self.effective.accel
         # the sequential state the kernel carries (the last stamp is checked here)
@@ -169,6 +167,10 @@ class ImuModel:
         if a.bias_instability_ug > 0:
             self._state["accel_gm"] = (self._rng["accel_bias_instability"].standard_normal(3)
                                        * self._p[0]["accel"]["gm_sigma"])
+        # the kernel draws from the streams itself, sample by sample in (sample, axis)
+        # order: the same sequence as standard_normal((n, 3)) per chunk, no (n, 3) arrays;
+        # each stream's PCG64 state is carried as a uint64 array from here on (pcg64)
+        self._noise = _Noise._make(stream_of(self._rng[name]) for name in _Noise._fields)
         self._t_last: int | None = None
 
     # -- the values in effect ---------------------------------------------------------
@@ -303,9 +305,10 @@ STATE = np.dtype([
 
 
 class _Noise(NamedTuple):
-    """One field per noise stream (:data:`STREAMS`): its ``numpy.random.Generator``, or
-    (the kernel's ``on`` record) whether its term draws; built by stream name, so a
-    renamed stream fails loudly."""
+    """One field per noise stream (:data:`STREAMS`): what the kernel draws from
+    (:func:`rins_imu_sim.pcg64.stream_of`: the PCG64 state as a (4,) uint64 array advanced
+    in place, or the Generator when interpreted), or (the kernel's ``on`` record) whether
+    its term draws; built by stream name, so a renamed stream fails loudly."""
 
     gyro_arw: Any
     gyro_bias_instability: Any
@@ -366,14 +369,47 @@ def _parameters(cfg: ImuConfig) -> NDArray:
 
 
 @njit
+def _sequential(e, x, dt, b, r, rem, z_b, z_r, z_w, phi, q, k_r, k_w, pulse, has_b, has_r,
+                has_w, errors_only):
+    """One axis' sequential terms (module doc) for one sample: to its deterministic error
+    ``e`` add the Gauss-Markov bias ``b`` (``phi``, ``q``), the rate random walk ``r``
+    (``k_r = K sqrt(dt)``) and the white noise ``k_w z_w`` (those switched on), then
+    quantize ``x + e`` to ``pulse`` with the remainder ``rem``; returns
+    ``(output, b, r, rem)``: the output is the error itself with ``errors_only``."""
+    if has_b:
+        b1 = phi * b + q * z_b
+        e += 0.5 * (b + b1) * dt
+        b = b1
+    if has_r:
+        r1 = r + k_r * z_r
+        e += 0.5 * (r + r1) * dt
+        r = r1
+    if has_w:
+        e += k_w * z_w
+    if errors_only:
+        return e, b, r, rem
+    m = x + e
+    if pulse > 0.0:
+        # RLG counts: whole pulses out, the fraction carried (never accumulates)
+        acc = rem + m
+        m = pulse * np.floor(acc / pulse + 0.5)
+        rem = acc - m
+    return m, b, r, rem
+
+
+#: Samples per block of the kernel's passes (its buffers: 30 rows of this, 60 KiB).
+_BLOCK = 256
+
+
+@njit
 def _kernel(t_ns, dth, dv, params, noise, on, state, out, errors_only):
     """Per-sample error model (module doc) over N samples.
 
     ``t_ns`` (N+1,) int64, ``dth``, ``dv`` (N, 3) true increments; ``params`` the
-    :data:`PARAMETERS` record; ``noise`` a :class:`_Noise` of generators, drawn one
+    :data:`PARAMETERS` record; ``noise`` a :class:`_Noise` of PCG64 streams, drawn one
     standard normal per sample and axis, in that order, when the matching field of
-    ``on`` is true; updates the :data:`STATE` record ``state`` in place and writes
-    ``out`` (:class:`_Out`).
+    ``on`` is true (:func:`rins_imu_sim.pcg64.standard_normal`); updates the
+    :data:`STATE` record ``state`` in place and writes ``out`` (:class:`_Out`).
     """
     g, a, tc = params[0]["gyro"], params[0]["accel"], params[0]["temperature"]
     b_g, s_g, asym_g = g["bias"], g["scale_factor"], g["asymmetry"]
@@ -395,95 +431,168 @@ def _kernel(t_ns, dth, dv, params, noise, on, state, out, errors_only):
     rem_g, rem_a = s["gyro_remainder"], s["accel_remainder"]
     out_g, out_a, temp_out = out.dtheta, out.dv, out.temperature_degc
     w_d = 2.0 * math.pi / period
+    rise_tau = rise * tau_w
+    amp2 = amp * 2.0
+    # The kernel runs block by block in four passes, each a simple loop: 1. interval
+    # lengths and temperature (libm), 2. the deterministic errors (no state, no branch:
+    # vectorised by LLVM, each lane the same IEEE operations), 3. the normals, 4. the
+    # sequential terms and quantization. Every value is formed by the same operations in
+    # the same order as one loop would, so the output is the same to the bit.
+    # The block's standard normals by stream (rows: gyro GM, RRW, ARW, accel GM, VRW),
+    # each stream's in (sample, axis) order, the five PCG64 chains side by side
+    z = np.zeros((5, 3 * _BLOCK))
+    draw_all = has_gmg and has_rrw and has_arw and has_gma and has_vrw
+    # per block of samples: interval length, 1 / dt, temperature offset (rows), and the
+    # deterministic part of each axis' error (gyro rows 0-2, accel rows 3-5)
+    blk = np.empty((3, _BLOCK))
+    x_g = np.empty((3, _BLOCK))      # the block's increments, axis by axis
+    x_a = np.empty((3, _BLOCK))
+    e_det = np.empty((6, _BLOCK))
     # exp(-t/tau_w) at the interval start; carried from the previous interval end
     # (the same expression of the same time, so chunking cannot change it)
     e0 = math.exp(-(t_ns[0] / NS) / tau_w)
-    dt_prev = -1.0
+    t1 = t_ns[0] / NS
+    dt_prev = -1.0     # for the temperature pass
+    dt_last = -1.0     # for the sequential pass
+    inv_dt = 0.0
+    s_half = 0.0
+    w_dt = 0.0
     phi = 0.0
     q = 0.0
     phi_a = 0.0
     q_a = 0.0
+    arw_sq = 0.0
+    rrw_sq = 0.0
+    vrw_sq = 0.0
     sqdt = 0.0
-    inv_dt = 0.0
-    s_half = 0.0
-    w_dt = 0.0
-    for k in range(dth.shape[0]):
-        t0 = t_ns[k] / NS
-        t1 = t_ns[k + 1] / NS
-        dt = (t_ns[k + 1] - t_ns[k]) / NS
-        if dt != dt_prev:   # uniform stamps: computed once per chunk or rate
-            dt_prev = dt
-            sqdt = math.sqrt(dt)
-            inv_dt = 1.0 / dt
-            s_half = math.sin(0.5 * w_d * dt)
-            w_dt = w_d * dt
-            phi = math.exp(-dt / gm_tau_g)
-            q = gm_sig_g * math.sqrt(-math.expm1(-2.0 * dt / gm_tau_g))
-            phi_a = math.exp(-dt / gm_tau_a)
-            q_a = gm_sig_a * math.sqrt(-math.expm1(-2.0 * dt / gm_tau_a))
-        # temperature: exact interval mean of the warm-up exponential and the swing
-        e1 = math.exp(-t1 / tau_w)
-        tmean = amb + rise - rise * tau_w * (e0 - e1) / dt
-        tend = amb + rise * (1.0 - e1)
-        e0 = e1
-        if amp != 0.0:
-            # mean of amp sin(w t) over [t0, t1] = amp (cos(w t0) - cos(w t1)) / (w dt)
-            tmean += amp * 2.0 * math.sin(0.5 * w_d * (t0 + t1)) * s_half / w_dt
-            tend += amp * math.sin(w_d * t1)
-        temp_out[k] = tend
-        d_t = tmean - t_ref
+    # the sequential state per axis, carried in registers through the loop
+    bg0, bg1, bg2 = gm_g[0], gm_g[1], gm_g[2]
+    rg0, rg1, rg2 = rrw_g[0], rrw_g[1], rrw_g[2]
+    qg0, qg1, qg2 = rem_g[0], rem_g[1], rem_g[2]
+    ba0, ba1, ba2 = gm_a[0], gm_a[1], gm_a[2]
+    qa0, qa1, qa2 = rem_a[0], rem_a[1], rem_a[2]
+    n = dth.shape[0]
+    for k0 in range(0, n, _BLOCK):
+        nb = min(_BLOCK, n - k0)
+        # 1. interval lengths and temperature (libm exp, sin: sample after sample)
+        for kk in range(nb):
+            k = k0 + kk
+            t0 = t1
+            t1 = t_ns[k + 1] / NS
+            dt = (t_ns[k + 1] - t_ns[k]) / NS
+            if dt != dt_prev:   # uniform stamps: computed once per chunk or rate
+                dt_prev = dt
+                inv_dt = 1.0 / dt
+                s_half = math.sin(0.5 * w_d * dt)
+                w_dt = w_d * dt
+            # temperature: exact interval mean of the warm-up exponential and the swing
+            e1 = math.exp(-t1 / tau_w)
+            tmean = amb + rise - rise_tau * (e0 - e1) / dt
+            tend = amb + rise * (1.0 - e1)
+            e0 = e1
+            if amp != 0.0:
+                # mean of amp sin(w t) over [t0, t1] = amp (cos(w t0) - cos(w t1)) / (w dt)
+                tmean += amp2 * math.sin(0.5 * w_d * (t0 + t1)) * s_half / w_dt
+                tend += amp * math.sin(w_d * t1)
+            temp_out[k] = tend
+            blk[0, kk] = dt
+            blk[1, kk] = inv_dt
+            blk[2, kk] = tmean - t_ref
+            for j in range(3):
+                x_g[j, kk] = dth[k, j]
+                x_a[j, kk] = dv[k, j]
+        # 2. the deterministic errors: no state, no branch, sample-wise independent
         for i in range(3):
             # gyro i (eq. 4 and the added terms)
-            x = dth[k, i]
-            e = (b_g[i] + tcb_g[i] * d_t) * dt + (s_g[i] + tcs_g[i] * d_t) * x \
-                + 0.5 * asym_g[i] * abs(x)
-            for j in range(3):
-                yj = dth[k, j]
-                e += mis_g[i, j] * yj + dyn_g[i, j] * abs(yj) * yj * inv_dt + gs_g[i, j] * dv[k, j]
-            if has_gmg:
-                b0 = gm_g[i]
-                b1 = phi * b0 + q * n_gmg.standard_normal()
-                gm_g[i] = b1
-                e += 0.5 * (b0 + b1) * dt
-            if has_rrw:
-                r0 = rrw_g[i]
-                r1 = r0 + rrw * sqdt * n_rrw.standard_normal()
-                rrw_g[i] = r1
-                e += 0.5 * (r0 + r1) * dt
-            if has_arw:
-                e += arw * sqdt * n_arw.standard_normal()
-            if errors_only:
-                out_g[k, i] = e
-            else:
-                m = x + e
-                if pulse_g > 0.0:
-                    # RLG counts: whole pulses out, the fraction carried (never accumulates)
-                    acc = rem_g[i] + m
-                    m = pulse_g * math.floor(acc / pulse_g + 0.5)
-                    rem_g[i] = acc - m
-                out_g[k, i] = m
+            bi, ci, si, di, hi = b_g[i], tcb_g[i], s_g[i], tcs_g[i], 0.5 * asym_g[i]
+            m0, m1, m2 = mis_g[i, 0], mis_g[i, 1], mis_g[i, 2]
+            y0, y1, y2 = dyn_g[i, 0], dyn_g[i, 1], dyn_g[i, 2]
+            g0, g1, g2 = gs_g[i, 0], gs_g[i, 1], gs_g[i, 2]
+            for kk in range(nb):
+                dt, inv, d_t = blk[0, kk], blk[1, kk], blk[2, kk]
+                x = x_g[i, kk]
+                x0, x1, x2 = x_g[0, kk], x_g[1, kk], x_g[2, kk]
+                e = (bi + ci * d_t) * dt + (si + di * d_t) * x + hi * abs(x)
+                e += m0 * x0 + y0 * abs(x0) * x0 * inv + g0 * x_a[0, kk]
+                e += m1 * x1 + y1 * abs(x1) * x1 * inv + g1 * x_a[1, kk]
+                e += m2 * x2 + y2 * abs(x2) * x2 * inv + g2 * x_a[2, kk]
+                e_det[i, kk] = e
             # accelerometer i (eq. 3 and the added terms)
-            x = dv[k, i]
-            e = (b_a[i] + tcb_a[i] * d_t) * dt + (s_a[i] + tcs_a[i] * d_t) * x \
-                + 0.5 * asym_a[i] * abs(x) + k2_a[i] * x * x * inv_dt
-            for j in range(3):
-                e += mis_a[i, j] * dv[k, j]
-            if has_gma:
-                b0 = gm_a[i]
-                b1 = phi_a * b0 + q_a * n_gma.standard_normal()
-                gm_a[i] = b1
-                e += 0.5 * (b0 + b1) * dt
-            if has_vrw:
-                e += vrw * sqdt * n_vrw.standard_normal()
-            if errors_only:
-                out_a[k, i] = e
-            else:
-                m = x + e
-                if pulse_a > 0.0:
-                    acc = rem_a[i] + m
-                    m = pulse_a * math.floor(acc / pulse_a + 0.5)
-                    rem_a[i] = acc - m
-                out_a[k, i] = m
+            bi, ci, si, di, hi = b_a[i], tcb_a[i], s_a[i], tcs_a[i], 0.5 * asym_a[i]
+            qi = k2_a[i]
+            m0, m1, m2 = mis_a[i, 0], mis_a[i, 1], mis_a[i, 2]
+            for kk in range(nb):
+                dt, inv, d_t = blk[0, kk], blk[1, kk], blk[2, kk]
+                x = x_a[i, kk]
+                e = (bi + ci * d_t) * dt + (si + di * d_t) * x + hi * abs(x) + qi * x * x * inv
+                e += m0 * x_a[0, kk]
+                e += m1 * x_a[1, kk]
+                e += m2 * x_a[2, kk]
+                e_det[3 + i, kk] = e
+        # 3. the normals, sample after sample (numpy's order per stream)
+        if draw_all:    # navgrade: no branch per draw
+            for j in range(3 * nb):
+                z[0, j] = standard_normal(n_gmg)
+                z[1, j] = standard_normal(n_rrw)
+                z[2, j] = standard_normal(n_arw)
+                z[3, j] = standard_normal(n_gma)
+                z[4, j] = standard_normal(n_vrw)
+        else:
+            for j in range(3 * nb):
+                if has_gmg:
+                    z[0, j] = standard_normal(n_gmg)
+                if has_rrw:
+                    z[1, j] = standard_normal(n_rrw)
+                if has_arw:
+                    z[2, j] = standard_normal(n_arw)
+                if has_gma:
+                    z[3, j] = standard_normal(n_gma)
+                if has_vrw:
+                    z[4, j] = standard_normal(n_vrw)
+        # 4. noise and quantization: sample after sample
+        for kk in range(nb):
+            k = k0 + kk
+            dt = blk[0, kk]
+            if dt != dt_last:
+                dt_last = dt
+                sqdt = math.sqrt(dt)
+                phi = math.exp(-dt / gm_tau_g)
+                q = gm_sig_g * math.sqrt(-math.expm1(-2.0 * dt / gm_tau_g))
+                phi_a = math.exp(-dt / gm_tau_a)
+                q_a = gm_sig_a * math.sqrt(-math.expm1(-2.0 * dt / gm_tau_a))
+                arw_sq = arw * sqdt
+                rrw_sq = rrw * sqdt
+                vrw_sq = vrw * sqdt
+            j = 3 * kk
+            o, bg0, rg0, qg0 = _sequential(e_det[0, kk], dth[k, 0], dt, bg0, rg0, qg0, z[0, j],
+                                           z[1, j], z[2, j], phi, q, rrw_sq, arw_sq, pulse_g,
+                                           has_gmg, has_rrw, has_arw, errors_only)
+            out_g[k, 0] = o
+            o, bg1, rg1, qg1 = _sequential(e_det[1, kk], dth[k, 1], dt, bg1, rg1, qg1, z[0, j + 1],
+                                           z[1, j + 1], z[2, j + 1], phi, q, rrw_sq, arw_sq,
+                                           pulse_g, has_gmg, has_rrw, has_arw, errors_only)
+            out_g[k, 1] = o
+            o, bg2, rg2, qg2 = _sequential(e_det[2, kk], dth[k, 2], dt, bg2, rg2, qg2, z[0, j + 2],
+                                           z[1, j + 2], z[2, j + 2], phi, q, rrw_sq, arw_sq,
+                                           pulse_g, has_gmg, has_rrw, has_arw, errors_only)
+            out_g[k, 2] = o
+            o, ba0, _, qa0 = _sequential(e_det[3, kk], dv[k, 0], dt, ba0, 0.0, qa0, z[3, j], 0.0,
+                                         z[4, j], phi_a, q_a, 0.0, vrw_sq, pulse_a, has_gma,
+                                         False, has_vrw, errors_only)
+            out_a[k, 0] = o
+            o, ba1, _, qa1 = _sequential(e_det[4, kk], dv[k, 1], dt, ba1, 0.0, qa1, z[3, j + 1],
+                                         0.0, z[4, j + 1], phi_a, q_a, 0.0, vrw_sq, pulse_a,
+                                         has_gma, False, has_vrw, errors_only)
+            out_a[k, 1] = o
+            o, ba2, _, qa2 = _sequential(e_det[5, kk], dv[k, 2], dt, ba2, 0.0, qa2, z[3, j + 2],
+                                         0.0, z[4, j + 2], phi_a, q_a, 0.0, vrw_sq, pulse_a,
+                                         has_gma, False, has_vrw, errors_only)
+            out_a[k, 2] = o
+    gm_g[0], gm_g[1], gm_g[2] = bg0, bg1, bg2
+    rrw_g[0], rrw_g[1], rrw_g[2] = rg0, rg1, rg2
+    rem_g[0], rem_g[1], rem_g[2] = qg0, qg1, qg2
+    gm_a[0], gm_a[1], gm_a[2] = ba0, ba1, ba2
+    rem_a[0], rem_a[1], rem_a[2] = qa0, qa1, qa2
 
 
 __all__ = ["ImuModel", "resolve_constants", "temperature_degc", "STREAMS", "CONSTANT_TERMS"]

@@ -8,7 +8,17 @@ Parameters (read-only, declared with descriptors and ranges from the config sect
 * ``site.*`` (:data:`rins_common.site.SECTION`) and ``turntable.*``
   (:data:`rins_turntable.config.SECTION`): the node builds the same schedule as the
   turntable node from the same keys, so the motion has one definition;
-* ``output_rate_hz``: rate of the truth and temperature topics (default 1 Hz).
+* ``vehicle.*`` (:data:`rins_kinematics.vehicle.SECTION`): the vehicle the gimbal sits on.
+  ``static`` (the default) keeps the closed-form truth of the test stand
+  (:func:`rins_kinematics.two_axis.truth_for`, :func:`~rins_kinematics.truth.truth_state`);
+  ``moored`` and ``transit`` take the IMU truth from
+  :class:`~rins_kinematics.truth.VehicleTruth` and the truth topics from
+  :func:`~rins_kinematics.truth.vehicle_truth_state`, the functions the batch engine
+  uses (docs/vehicle.md);
+* ``output_rate_hz``: rate of the truth and temperature topics (default 1 Hz);
+* ``height_reference``, ``height_reference_noise_m`` (:data:`HEIGHT_SECTION`, the INS's
+  ``ins.*`` keys of the same names, passed by the orchestrator): with ``external`` the node
+  also simulates the INS's external height sensor (:mod:`rins_imu_sim.height_reference`).
 
 A bad value, or a parameter the node does not declare (``imu.rate_hz`` for ``rate_hz``):
 one error line, exit status 2.
@@ -24,11 +34,15 @@ Topics (QoS from :mod:`rins_common.topics`):
   last bit of a float64 quotient); ``orientation_covariance[0] = -1`` (no orientation,
   REP-145); angular velocity covariance ``diag(ARW^2 / dt)`` [rad^2/s^2], linear
   acceleration covariance ``diag(VRW^2 / dt)`` [m^2/s^4] (the white noise of one sample);
-* ``/rins/truth/fix`` (sensor_msgs/NavSatFix, frame ``base_link``: the site, WGS-84
-  ellipsoid height, exact so covariance 0 of type KNOWN) and ``/rins/truth/odom``
-  (nav_msgs/Odometry, frame ``map`` (ENU) with its origin at the site, child ``base_link``:
-  position 0, attitude ``rot_n_vehicle``, twist 0) at ``output_rate_hz``, stamped
-  ``t_j = round(j * 1e9 / output_rate_hz)``, j >= 1;
+* ``/rins/truth/fix`` (sensor_msgs/NavSatFix, frame ``base_link``: the vehicle's
+  position, WGS-84 ellipsoid height, exact so covariance 0 of type KNOWN) and
+  ``/rins/truth/odom`` (nav_msgs/Odometry, frame ``map`` (ENU) with its origin at the site,
+  child ``base_link``, in the convention of ``/rins/ins/odom`` (rins_ins.outputs) so the two
+  compare directly: position the (east, north, up) offset from the site
+  (:func:`rins_common.earth.position_error_m`), attitude ``rot_n_vehicle`` (base_link ->
+  local ENU), twist in base_link (REP-105): linear ``rot_vehicle_n v_n``, angular
+  ``omega_nv_v``; all zero but the attitude for the static vehicle) at ``output_rate_hz``,
+  stamped ``t_j = round(j * 1e9 / output_rate_hz)``, j >= 1;
 * ``/rins/imu/temperature`` (sensor_msgs/Temperature [degC], frame ``rins_imu``) at
   ``output_rate_hz``: the IMU block temperature of the model at ``t_j``;
 * ``/rins/imu/error_model`` (rins_msgs/ImuErrorModel, RELIABLE, TRANSIENT_LOCAL, depth 1):
@@ -36,6 +50,10 @@ Topics (QoS from :mod:`rins_common.topics`):
 * ``/tf`` (tf2_msgs/TFMessage): the true vehicle pose ``map -> base_link`` at the truth
   output stamps (``map``: ENU fixed at the site), and, latched on ``/tf_static``, the site
   in the Earth-fixed frame ``earth -> map`` (ECEF, REP-105);
+* ``/rins/aiding/height`` (geometry_msgs/PointStamped, frame ``base_link``; only with
+  ``height_reference: external``): one reading per IMU sample, stamped as the sample and
+  published just before it, ``point.z`` = true height plus the white noise (the readings
+  the batch engine gives its navigator: same generator, same stamps);
 * ``/rins/flow/ack`` (rins_msgs/FlowAck): ready acks until the first ``/clock``.
 
 Flow control (producer side, :mod:`rins_common.topics`): nothing before the first
@@ -49,7 +67,7 @@ import copy
 import sys
 
 import numpy as np
-from geometry_msgs.msg import Quaternion
+from geometry_msgs.msg import PointStamped, Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -57,9 +75,10 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, NavSatFix, NavSatStatus, Temperature
 from tf2_msgs.msg import TFMessage
 
+from rins_common import earth, topics
 from rins_common import site as _site
-from rins_common import topics
-from rins_common.config import Key, Section
+from rins_common.config import Key, Section, parse
+from rins_common.errors import UserError
 from rins_common.ros_params import (
     ACK_QOS,
     LATCHED_QOS,
@@ -72,14 +91,17 @@ from rins_common.ros_params import (
     use_sim_clock,
 )
 from rins_common.ros_tf import tf_message, transform_msg
+from rins_common.rotation import quat_conj, quat_rotate
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
-from rins_kinematics.truth import truth_state
+from rins_kinematics import vehicle as _vehicle
+from rins_kinematics.truth import TruthState, VehicleTruth, truth_state, vehicle_truth_state
 from rins_kinematics.two_axis import truth_for
 from rins_msgs.msg import FlowAck, ImuErrorModel
 from rins_turntable import config as _turntable
 
 from .config import SECTION, ImuConfig
+from .height_reference import HeightReference
 from .model import ImuModel, temperature_degc
 
 NODE_NAME = "imu_sim"
@@ -88,6 +110,15 @@ NODE_NAME = "imu_sim"
 OUTPUT_SECTION = Section("", (
     Key("output_rate_hz", 1.0, "rate of /rins/truth/fix, /rins/truth/odom and "
         "/rins/imu/temperature [Hz]", lo=0.0, lo_open=True, hi=2000.0),
+))
+
+#: The INS's external height sensor, simulated here (the ``ins.*`` keys of the same names).
+HEIGHT_SECTION = Section("", (
+    Key("height_reference", "site", "site (no height stream) or external (publish "
+        f"{topics.HEIGHT_REFERENCE}: one reading per IMU sample, true height plus white noise)",
+        kind="choice", choices=("site", "external")),
+    Key("height_reference_noise_m", 0.05, "1-sigma white noise of each height reading [m]",
+        lo=0.0, hi=100.0),
 ))
 
 #: Samples computed per vectorised call (bounds memory when the clock jumps far ahead).
@@ -118,7 +149,9 @@ class ImuSimNode(Node):
         imu_values = declare_section(self, SECTION)
         site_values = declare_section(self, _site.SECTION, prefix="site")
         tt_values = declare_section(self, _turntable.SECTION, prefix="turntable")
+        vehicle_values = declare_section(self, _vehicle.SECTION, prefix="vehicle")
         out_rate = declare_section(self, OUTPUT_SECTION)["output_rate_hz"]
+        height_values = parse(HEIGHT_SECTION, declare_section(self, HEIGHT_SECTION))
         reject_undeclared(self)     # a misspelt or prefixed key is an error, not a default
         self.output_rate_hz = OUTPUT_SECTION.items[0].validate(out_rate, "output_rate_hz")
         # parameter names are the keys without "imu.": so are the error messages
@@ -127,14 +160,18 @@ class ImuSimNode(Node):
         self.turntable = _turntable.TurntableConfig.from_dict(tt_values, prefix="turntable")
         self.schedule = self.turntable.schedule()
         self.rate_hz = self.config.rate_hz
-        self.truth = truth_for(self.schedule, self.site, self.config.lever_arm_m)
+        self._set_truth(_vehicle.VehicleConfig.from_dict(vehicle_values, prefix="vehicle"))
         self.model = ImuModel(self.config)
+        self.height_reference = None if height_values["height_reference"] != "external" else \
+            HeightReference(height_values["height_reference_noise_m"], self.config.seed)
 
         self._next_k = 1            # next IMU sample number
         self._next_j = 1            # next output-rate sample number
         self._published = 0
         self._started = False
         self._imu_pub = self.create_publisher(Imu, topics.IMU_RAW, SAMPLE_QOS)
+        self._height_pub = None if self.height_reference is None else \
+            self.create_publisher(PointStamped, topics.HEIGHT_REFERENCE, SAMPLE_QOS)
         self._fix_pub = self.create_publisher(NavSatFix, topics.TRUTH_FIX, SAMPLE_QOS)
         self._odom_pub = self.create_publisher(Odometry, topics.TRUTH_ODOM, SAMPLE_QOS)
         self._temp_pub = self.create_publisher(Temperature, topics.IMU_TEMPERATURE, SAMPLE_QOS)
@@ -154,10 +191,35 @@ class ImuSimNode(Node):
         self._model_pub.publish(self.error_model_msg())
         self._warm_up()
         g, a = self.config.gyro, self.config.accel
+        vc = self.vehicle.config if self.vehicle is not None else None
+        motion = "static" if vc is None else vc.motion + (
+            f" {vc.speed_kn:g} kn, heading {vc.heading_deg:g} deg"
+            if vc.motion == _vehicle.MOTION_TRANSIT else "")
         self.get_logger().info(
-            f"IMU {self.rate_hz:g} Hz, seed {self.config.seed}; {self.schedule.summary()}; "
+            f"IMU {self.rate_hz:g} Hz, seed {self.config.seed}; vehicle {motion}; "
+            f"{self.schedule.summary()}; "
             f"gyro bias {list(g.bias_deg_h)} deg/h, ARW {g.arw_deg_rth:g} deg/rt-h; "
             f"accel bias {list(a.bias_ug)} ug, VRW {a.vrw_ug_rthz:g} ug/rt-Hz")
+
+    def _set_truth(self, vehicle: _vehicle.VehicleConfig) -> None:
+        """The IMU truth and the truth state of the static test stand or the moving vehicle
+        (``self.vehicle`` None for the static one), as the batch engine builds them."""
+        if not vehicle.moving:
+            self.vehicle = None
+            self.truth = truth_for(self.schedule, self.site, self.config.lever_arm_m)
+            return
+        if any(x != 0.0 for x in self.config.lever_arm_m):
+            raise UserError(f"lever_arm_m: {list(self.config.lever_arm_m)} with vehicle.motion: "
+                            f"{vehicle.motion}; allowed: [0, 0, 0] (the lever-arm terms of a "
+                            "moving vehicle are not modelled)")
+        self.vehicle = _vehicle.Vehicle(vehicle, self.site)
+        self.truth = VehicleTruth(self.schedule, self.vehicle, self.config.lever_arm_m)
+
+    def truth_state(self, t_ns: np.ndarray) -> TruthState:
+        """The vehicle's true state at ``t_ns`` (what the truth topics and /tf carry)."""
+        if self.vehicle is None:
+            return truth_state(self.site, t_ns)
+        return vehicle_truth_state(self.vehicle, t_ns)
 
     def _warm_up(self) -> None:
         """Run the compiled kernels once, on a copy of the model, before the first ready ack.
@@ -220,6 +282,8 @@ class ImuSimNode(Node):
             t_ns = sample_times_ns(self.rate_hz, self._next_k - 1, k1)
             dth, dv = self.truth.increments(t_ns)
             dth_m, dv_m, _ = self.model.measure(t_ns, dth, dv)
+            if self.height_reference is not None:
+                self._publish_heights(t_ns[1:])
             self._publish_imu(t_ns, dth_m, dv_m)
             self._next_k = k1
         j_last = sample_index(self.output_rate_hz, clock_ns)
@@ -229,6 +293,21 @@ class ImuSimNode(Node):
             self._next_j = j_last + 1
 
     # -- per-sample publication -----------------------------------------------------------
+    def _publish_heights(self, t_ns: np.ndarray) -> None:
+        """The external height readings at the sample stamps ``t_ns`` (N,), in stamp order:
+        ``site.height_m`` plus the heave, as the batch engine's ``height_reading``."""
+        h = self.site.height_m + (0.0 if self.vehicle is None else
+                                  self.vehicle.heave_m(t_ns / NS))
+        z = self.height_reference.measure(np.broadcast_to(h, t_ns.shape)).tolist()
+        msg = PointStamped()
+        msg.header.frame_id = topics.FRAME_VEHICLE
+        sec, nsec = np.divmod(t_ns, NS)
+        for s, ns, zi in zip(sec.tolist(), nsec.tolist(), z):
+            msg.header.stamp.sec = s
+            msg.header.stamp.nanosec = ns
+            msg.point.z = zi
+            self._height_pub.publish(msg)
+
     def _publish_imu(self, t_ns: np.ndarray, dth: np.ndarray, dv: np.ndarray) -> None:
         dt = np.diff(t_ns) / NS
         w = (dth / dt[:, None]).tolist()
@@ -245,46 +324,60 @@ class ImuSimNode(Node):
         self._published += len(w)
 
     def _publish_outputs(self, t_ns: np.ndarray) -> None:
-        truth = truth_state(self.site, t_ns)
+        truth = self.truth_state(t_ns)
+        n = len(t_ns)
+        lat, lon, h = (np.broadcast_to(np.asarray(v, dtype=float), (n,))
+                       for v in (truth.lat_rad, truth.lon_rad, truth.height_m))
+        north, east, up = earth.position_error_m(lat, lon, h, self.site.lat_rad,
+                                                 self.site.lon_rad, self.site.height_m)
+        pos_enu = np.stack([east, north, up], axis=-1)
+        vel_v = quat_rotate(quat_conj(truth.rot_n_vehicle), truth.vel_n)   # REP-105: base_link
+        pos_map, rot_map = self.site.pose_in_map(lat, lon, h, truth.rot_n_vehicle)
+        sec, nsec = np.divmod(t_ns, NS)
+        for s, ns, p_m, q_m in zip(sec.tolist(), nsec.tolist(), pos_map.tolist(),
+                                   rot_map.tolist()):
+            self._tf_pub.publish(tf_message(
+                transform_msg(s, ns, topics.FRAME_MAP, topics.FRAME_VEHICLE, q_m, p_m)))
+        fix, odom, temp = self._output_templates()
         temps = temperature_degc(self.config.temperature, t_ns).tolist()
+        for s, ns, la, lo, hi, p, q, v, w, tc in zip(
+                sec.tolist(), nsec.tolist(), (lat / DEG).tolist(), (lon / DEG).tolist(),
+                h.tolist(), pos_enu.tolist(), truth.rot_n_vehicle.tolist(), vel_v.tolist(),
+                truth.omega_nv_v.tolist(), temps):
+            for msg in (fix, odom, temp):
+                msg.header.stamp.sec = s
+                msg.header.stamp.nanosec = ns
+            fix.latitude, fix.longitude, fix.altitude = la, lo, hi
+            pose = odom.pose.pose
+            pose.position.x, pose.position.y, pose.position.z = p
+            pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = q
+            lin, ang = odom.twist.twist.linear, odom.twist.twist.angular
+            lin.x, lin.y, lin.z = v
+            ang.x, ang.y, ang.z = w
+            temp.temperature = tc
+            self._fix_pub.publish(fix)
+            self._odom_pub.publish(odom)
+            self._temp_pub.publish(temp)
+
+    @staticmethod
+    def _output_templates() -> tuple[NavSatFix, Odometry, Temperature]:
         fix = NavSatFix()
         fix.header.frame_id = topics.FRAME_VEHICLE
         fix.status.status = NavSatStatus.STATUS_FIX
         fix.status.service = NavSatStatus.SERVICE_GPS
-        fix.latitude = truth.lat_rad / DEG
-        fix.longitude = truth.lon_rad / DEG
-        fix.altitude = truth.height_m
         fix.position_covariance_type = NavSatFix.COVARIANCE_TYPE_KNOWN   # exact: zero
         odom = Odometry()
         odom.header.frame_id = topics.FRAME_NAV
         odom.child_frame_id = topics.FRAME_VEHICLE
         temp = Temperature()
         temp.header.frame_id = topics.FRAME_IMU
-        sec, nsec = np.divmod(t_ns, NS)
-        pos_map, rot_map = self.site.pose_in_map(truth.lat_rad, truth.lon_rad, truth.height_m,
-                                                 truth.rot_n_vehicle)
-        for s, ns, p_m, q_m in zip(sec.tolist(), nsec.tolist(), pos_map.tolist(),
-                                   rot_map.tolist()):
-            self._tf_pub.publish(tf_message(
-                transform_msg(s, ns, topics.FRAME_MAP, topics.FRAME_VEHICLE, q_m, p_m)))
-        for s, ns, q, v, tc in zip(sec.tolist(), nsec.tolist(), truth.rot_n_vehicle.tolist(),
-                                   truth.vel_n.tolist(), temps):
-            for msg in (fix, odom, temp):
-                msg.header.stamp.sec = s
-                msg.header.stamp.nanosec = ns
-            o = odom.pose.pose.orientation
-            o.x, o.y, o.z, o.w = q
-            lin = odom.twist.twist.linear
-            lin.x, lin.y, lin.z = v
-            temp.temperature = tc
-            self._fix_pub.publish(fix)
-            self._odom_pub.publish(odom)
-            self._temp_pub.publish(temp)
+        return fix, odom, temp
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until shutdown; 2 on a bad parameter (one log line, no traceback)."""
-    items = SECTION.items + (_site.SECTION, _turntable.SECTION) + OUTPUT_SECTION.items
+    items = SECTION.items + (_site.SECTION, _turntable.SECTION, _vehicle.SECTION) \
+        + OUTPUT_SECTION.items + HEIGHT_SECTION.items
     return run_node(ImuSimNode, NODE_NAME, Section("", items), args)
 
 

@@ -34,6 +34,7 @@ from rins_common.jit import njit
 from rins_common.rotation import (
     IDENTITY,
     qmul_s,
+    qnormalize_s,
     qrotate_s,
     qrotvec_s,
     qtorotvec_s,
@@ -46,7 +47,8 @@ from rins_common.rotation import (
 from rins_common.site import Site
 from rins_common.units import NS
 
-from .config import MECHANIZATION_WANDER, NAV_FRAME_BLOCK, InsConfig
+from .alignment import Aligner, AlignmentResult, aligned_state
+from .config import NAV_FRAME_BLOCK, InsConfig
 from .strapdown import NavOutputs, NavState, Strapdown, initial_state, output_times_ns
 
 #: Gimbal attitudes: an (N, 4) array of ``rot_vehicle_imu`` at the sample stamps, or a
@@ -118,6 +120,37 @@ def _unrotate_one(dth: NDArray, dv: NDArray, qa: NDArray, qb: NDArray, frac: flo
     else:
         qrotvec_s(frac * rx, frac * ry, frac * rz, e)
         qmul_s(qa, e, out_q)
+
+
+@njit
+def _gimbal_rotations(q_prev: NDArray, q: NDArray) -> NDArray:
+    """``r_k = rotvec(q_{k-1}^-1 q_k)`` (N, 3) [rad], block axes, for the gimbal attitudes
+    ``q`` (N, 4) at the sample stamps after ``q_prev`` (4,): the gimbal's rotation over
+    each sample (what :func:`gimbal_interval` gives, one compiled loop, normalising)."""
+    n = q.shape[0]
+    r = np.empty((n, 3))
+    a = np.empty(4)
+    b = np.empty(4)
+    d = np.empty(4)
+    a[:] = q_prev
+    qnormalize_s(a)
+    prev = np.empty(4)
+    prev[:] = q_prev
+    for i in range(n):
+        if q[i, 0] == prev[0] and q[i, 1] == prev[1] and q[i, 2] == prev[2] and \
+                q[i, 3] == prev[3]:
+            # a stop (most samples): conj(a) a has an exactly zero vector part, so the
+            # rotation is exactly 0 either way; skip the arithmetic
+            r[i, 0] = r[i, 1] = r[i, 2] = 0.0
+            continue
+        prev[:] = q[i]
+        b[:] = q[i]
+        qnormalize_s(b)
+        a[0], a[1], a[2] = -a[0], -a[1], -a[2]
+        qmul_s(a, b, d)
+        qtorotvec_s(d, r[i])
+        a[:] = b
+    return r
 
 
 @njit
@@ -239,18 +272,55 @@ class Navigator:
         self.config = config
         self.vehicle0 = vehicle0
         self.block = config.nav_frame == NAV_FRAME_BLOCK
-        self.core = Strapdown(initial_state(site, config, rot_vehicle_imu0, t0_ns, vehicle0),
-                              config, height_ref_m=site.height_m)
+        self.reset(t0_ns, rot_vehicle_imu0)
+
+    def reset(self, t0_ns: int, rot_vehicle_imu0: ArrayLike = IDENTITY) -> None:
+        """Restart from the initial state at ``t0_ns`` (e.g. after a clock jump); with
+        ``alignment: gyrocompass`` the alignment starts again there."""
+        self.aligner: Aligner | None = None
+        if self.config.gyrocompass:
+            self.aligner = Aligner(self.site, self.config, t0_ns, self._known_position())
+            self.core = None
+        else:
+            self.core = Strapdown(initial_state(self.site, self.config, rot_vehicle_imu0,
+                                                t0_ns, self.vehicle0),
+                                  self.config, height_ref_m=self.site.height_m)
         self._q_prev = quat_normalize(np.asarray(rot_vehicle_imu0, dtype=float))
         self._t_ns = int(t0_ns)
 
-    def reset(self, t0_ns: int, rot_vehicle_imu0: ArrayLike = IDENTITY) -> None:
-        """Restart from the initial state at ``t0_ns`` (e.g. after a clock jump)."""
-        self.core = Strapdown(initial_state(self.site, self.config, rot_vehicle_imu0, t0_ns,
-                                            self.vehicle0),
-                              self.config, height_ref_m=self.site.height_m)
-        self._q_prev = quat_normalize(np.asarray(rot_vehicle_imu0, dtype=float))
-        self._t_ns = int(t0_ns)
+    def _known_position(self) -> tuple[float, float, float]:
+        """The position an aligning INS is given (the site, or the vehicle's at t0)."""
+        v = self.vehicle0
+        return (self.site.lat_rad, self.site.lon_rad, self.site.height_m) if v is None \
+            else (float(v.lat_rad), float(v.lon_rad), float(v.height_m))
+
+    @property
+    def alignment(self) -> AlignmentResult | None:
+        """The self-alignment's result once it has ended (None with ``alignment: truth``
+        or while aligning)."""
+        return None if self.aligner is None else self.aligner.result
+
+    @property
+    def aligning(self) -> bool:
+        """True while the INS aligns itself (it produces no outputs then)."""
+        return self.aligner is not None and not self.aligner.done
+
+    def _align(self, t: NDArray, dth: NDArray, dv: NDArray, q_all: NDArray | None,
+               fn: Callable[[NDArray], NDArray] | None) -> int:
+        """Feed the aligner; at its end start the strapdown there. Returns the samples
+        used (all of them while it is still aligning)."""
+        used = self.aligner.update(t, dth, dv)
+        if fn is not None:
+            q_end = quat_normalize(fn(t[used:used + 1]))[0]
+        else:
+            q_end = q_all[used - 1] if used else self._q_prev
+        self._q_prev = q_end
+        self._t_ns = int(t[used])
+        if self.aligner.done:
+            state = aligned_state(self.aligner.result, self.config, q_end,
+                                  self._known_position())
+            self.core = Strapdown(state, self.config, height_ref_m=self.site.height_m)
+        return used
 
     @property
     def t_ns(self) -> int:
@@ -258,7 +328,8 @@ class Navigator:
         return self._t_ns
 
     def update(self, t_ns: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike,
-               rot_vehicle_imu: GimbalSource) -> NavSolution:
+               rot_vehicle_imu: GimbalSource, height_ref_m: ArrayLike | None = None
+               ) -> NavSolution:
         """Navigate N block samples; return the vehicle solution at the output stamps.
 
         Parameters
@@ -271,6 +342,11 @@ class Navigator:
             Gimbal attitude at ``t_ns[1:]`` (the reported angles), or a function of
             stamps giving it (evaluated only where needed: at the output stamps in
             block mode, at every stamp in vehicle mode).
+        height_ref_m : (N,) array, optional
+            The external height reference at ``t_ns[1:]`` [m], a measurement stream
+            from outside the INS (``ins.height_reference: external``; NaN where there is
+            no reading: the loop coasts). None with ``external``: the height is held at
+            ``site.height_m`` (as ``height_reference: site``); ignored otherwise.
         """
         t = np.ascontiguousarray(t_ns, dtype=np.int64)
         dth = np.asarray(dtheta_b, dtype=float).reshape(-1, 3)
@@ -286,8 +362,17 @@ class Navigator:
         else:
             # block mode needs the gimbal only at the output samples
             q_all = None if self.block else quat_normalize(fn(t[1:]))
+        if self.aligning:
+            used = self._align(t, dth, dv, q_all, fn)
+            if used == n:
+                return _EMPTY
+            t, dth, dv = t[used:], dth[used:], dv[used:]
+            q_all = None if q_all is None else q_all[used:]
+            height_ref_m = None if height_ref_m is None else height_ref_m[used:]
         self._gimbal_fn = fn
-        o = self._integrate(t, dth, dv, q_all)
+        href = None if height_ref_m is None or not self.config.external_height else \
+            np.asarray(height_ref_m, dtype=float).reshape(len(dth))
+        o = self._integrate(t, dth, dv, q_all, href)
         if len(o) == 0:
             # no output stamp in these samples (most calls of the node at 1 Hz outputs):
             # carry the gimbal attitude and skip the output arithmetic
@@ -298,21 +383,20 @@ class Navigator:
         self._t_ns = int(t[-1])
         return sol
 
-    def _integrate(self, t: NDArray, dth: NDArray, dv: NDArray, q_all: NDArray | None
-                   ) -> NavOutputs:
-        """The strapdown over the chunk, in the navigated frame, to the output stamps."""
+    def _integrate(self, t: NDArray, dth: NDArray, dv: NDArray, q_all: NDArray | None,
+                   href: NDArray | None = None) -> NavOutputs:
+        """The strapdown over the chunk, in the navigated frame, to the output stamps
+        (``href``: the external height reference at ``t[1:]``, or None)."""
         out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))
         if self.block:
-            if self.config.mechanization == MECHANIZATION_WANDER:
-                # the gimbal's rotation over every sample, for the turn boundaries (W5)
-                q_b = q_all if q_all is not None else quat_normalize(self._gimbal_fn(t[1:]))
-                q_a = np.concatenate([self._q_prev[None, :], q_b[:-1]])
-                r_b, _ = gimbal_interval(q_a, q_b)
-                return self.core.update(t, dth, dv, out_t, gimbal_b=r_b)
-            return self.core.update(t, dth, dv, out_t)
+            # the gimbal's rotation over every sample, for the turn boundaries (S4a, W5)
+            q_b = q_all if q_all is not None else self._gimbal_fn(t[1:])
+            r_b = _gimbal_rotations(np.ascontiguousarray(self._q_prev, dtype=float),
+                                    np.ascontiguousarray(q_b, dtype=float))
+            return self.core.update(t, dth, dv, out_t, gimbal_b=r_b, height_ref_m=href)
         q_a_all = np.concatenate([self._q_prev[None, :], q_all[:-1]])
         dth_v, dv_v = unrotate_increments(dth, dv, q_a_all, q_all)
-        return self.core.update(t, dth_v, dv_v, out_t)
+        return self.core.update(t, dth_v, dv_v, out_t, height_ref_m=href)
 
     def _solution(self, t: NDArray, dth: NDArray, dv: NDArray, o: NavOutputs,
                   q_all: NDArray | None, fn: Callable[[NDArray], NDArray] | None

@@ -6,7 +6,11 @@ Parameters (read-only, declared with descriptors and ranges):
   ``vertical``, ``initial_attitude_error_arcsec``, ``initial_velocity_error_m_s``,
   ``initial_position_error_m``, ``sync_timeout_s``, ``sync_buffer_samples``,
   ``gap_threshold_periods``, ``clock_jump_s`` (:data:`rins_ins.config.SECTION`);
-* ``site.*`` (:data:`rins_common.site.SECTION`): initial truth and height reference.
+* ``site.*`` (:data:`rins_common.site.SECTION`): initial truth and height reference;
+* ``initial.*`` (:data:`INITIAL_SECTION`, node parameters, not scenario keys): the initial
+  state the INS is given, as a real one is at start (the orchestrator passes the vehicle's
+  true state at t = 0 on a moving vehicle, ``rins_tools.params``); unset (the default),
+  the site at rest, level, heading east. All five or none.
 
 A bad value: one error line, exit status 2.
 
@@ -16,7 +20,12 @@ KEEP_LAST ``SAMPLE_QUEUE_DEPTH``, VOLATILE):
 * subscribes ``/rins/imu/data_raw`` (sensor_msgs/Imu: interval means, multiplied by the
   stamp step to get the increments back), ``/rins/gimbal/state`` (rins_msgs/GimbalState:
   ``orientation`` = rot_vehicle_imu, ``omega_vb_imu``), ``/rins/truth/fix``,
-  ``/rins/truth/odom`` and ``/clock`` (RELIABLE, KEEP_LAST 5000);
+  ``/rins/truth/odom`` and ``/clock`` (RELIABLE, KEEP_LAST 5000); with
+  ``height_reference: external`` also ``/rins/aiding/height`` (geometry_msgs/PointStamped,
+  ``point.z`` [m], one per IMU sample at its stamp): an IMU sample waits for the reading
+  of its stamp before it enters the synchroniser (so the pairing does not depend on the
+  arrival order), and goes on without it (NaN: the height loop coasts) only when the
+  input falls silent;
 * publishes at ``output_rate_hz`` (stamps ``t_j = round(j * 1e9 / rate)``):
   ``/rins/ins/fix`` (NavSatFix), ``/rins/ins/odom`` (Odometry), ``/rins/ins/imu`` (Imu,
   base_link, with orientation), ``/rins/ins/error`` (rins_msgs/NavError, once the truth
@@ -53,6 +62,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -63,7 +73,7 @@ from tf2_msgs.msg import TFMessage
 
 from rins_common import site as _site
 from rins_common import topics
-from rins_common.config import Section
+from rins_common.config import Key, Section, parse
 from rins_common.errors import UserError
 from rins_common.ros_params import (
     ACK_QOS,
@@ -76,13 +86,14 @@ from rins_common.ros_params import (
     use_sim_clock,
 )
 from rins_common.ros_tf import tf_message, transform_msg
-from rins_common.rotation import IDENTITY, quat_rotate
+from rins_common.rotation import IDENTITY, quat_from_rotvec, quat_rotate
 from rins_common.units import DEG, NS
 from rins_msgs.msg import FlowAck, GimbalState, NavError
 
 from . import outputs
 from .config import SECTION, InsConfig
 from .navigator import Navigator, NavSolution
+from .strapdown import NavState
 from .sync import StreamSync, TruthBuffer, TruthState
 
 NODE_NAME = "ins"
@@ -102,8 +113,40 @@ CovarianceSource = Callable[[int], "tuple[np.ndarray, int] | None"]
 #: stochastic term); raises UserError or ValueError for a scenario it cannot use.
 CovarianceModel = Callable[[str, InsConfig], "CovarianceSource | None"]
 
-#: Every parameter of the node (``ins.*`` without prefix, ``site.*``).
-PARAMETERS = Section("", SECTION.items + (_site.SECTION,))
+#: The INS's initial state (node parameters, not scenario keys; unset: the site at rest).
+INITIAL_SECTION = Section("initial", (
+    Key("latitude_rad", None, "initial geodetic latitude (WGS-84) [rad]",
+        lo=-90.0 * DEG, hi=90.0 * DEG),
+    Key("longitude_rad", None, "initial longitude [rad]", lo=-360.0 * DEG, hi=360.0 * DEG),
+    Key("height_m", None, "initial height above the WGS-84 ellipsoid [m]", lo=-1e4, hi=1e5),
+    Key("velocity_enu_m_s", None, "initial velocity over the Earth (E, N, U) [m/s]",
+        kind="vec3", lo=-1e4, hi=1e4),
+    Key("attitude_rotvec_rad", None, "initial vehicle attitude base_link -> ENU as a rotation "
+        "vector [rad]", kind="vec3", lo=-10.0, hi=10.0),
+), doc="The INS's initial state (default: the site at rest, level, heading east).")
+
+#: Every parameter of the node (``ins.*`` without prefix, ``site.*``, ``initial.*``).
+PARAMETERS = Section("", SECTION.items + (_site.SECTION, INITIAL_SECTION))
+
+
+def initial_state(values: Mapping[str, Any], prefix: str = "initial") -> NavState | None:
+    """The :class:`NavState` at t = 0 from the ``initial.*`` values; None when unset.
+
+    Raises
+    ------
+    UserError
+        Some but not all of the keys set, or a value out of range.
+    """
+    v = parse(INITIAL_SECTION, values, prefix)
+    unset = [k for k, x in v.items() if x is None]
+    if len(unset) == len(v):
+        return None
+    if unset:
+        raise UserError(f"{prefix}.{unset[0]}: unset while {prefix}.* is partly given; "
+                        f"allowed: all of {', '.join(v)} or none")
+    return NavState(t_ns=0, lat_rad=v["latitude_rad"], lon_rad=v["longitude_rad"],
+                    height_m=v["height_m"], vel_n=np.array(v["velocity_enu_m_s"]),
+                    rot_n_b=quat_from_rotvec(np.array(v["attitude_rotvec_rad"])))
 
 
 def _stamp_ns(header) -> int:
@@ -155,9 +198,11 @@ class InsNode(Node):
                    covariance_model: CovarianceModel | None) -> None:
         values = declare_section(self, SECTION)
         site_values = declare_section(self, _site.SECTION, prefix="site")
+        initial_values = declare_section(self, INITIAL_SECTION, prefix="initial")
         reject_undeclared(self)
         self.config = InsConfig.from_dict(values, prefix="")
         self.site = _site.Site.from_dict(site_values, prefix="site")
+        self.vehicle0 = initial_state(initial_values)
         self.covariance_source = covariance_source
         self._covariance_model = covariance_model
         if covariance_source is None and covariance_model is not None:
@@ -167,7 +212,7 @@ class InsNode(Node):
             self.create_subscription(String, topics.SCENARIO, self._on_scenario, LATCHED_QOS)
         self.sync = StreamSync(self.config)
         self.truth = TruthBuffer(self.config)
-        self.nav = Navigator(self.site, self.config)
+        self.nav = Navigator(self.site, self.config, vehicle0=self.vehicle0)
         self._warm_up()
         self._consumed = 0            # IMU samples consumed (navigated or restart marks)
         self._acked = -1
@@ -196,6 +241,7 @@ class InsNode(Node):
                                      SAMPLE_QOS))
         self.create_subscription(NavSatFix, topics.TRUTH_FIX, self._on_truth_fix, SAMPLE_QOS)
         self.create_subscription(Odometry, topics.TRUTH_ODOM, self._on_truth_odom, SAMPLE_QOS)
+        self._init_height_reference()
         use_sim_clock(self, self._on_clock)
         self._wall = Clock(clock_type=ClockType.SYSTEM_TIME)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -203,10 +249,27 @@ class InsNode(Node):
         # the tail of a clock step (fewer than ACK_EVERY_SAMPLES samples, arriving after
         # the clock message) is navigated and acknowledged when the input goes quiet
         self._flush_timer = self.create_timer(FLUSH_PERIOD_S, self._flush, clock=steady)
+        self._log_start()
+
+    def _init_height_reference(self) -> None:
+        """The external height stream (``height_reference: external``): readings by stamp,
+        and the IMU samples waiting for theirs."""
+        self._external_height = self.config.external_height
+        self._heights: dict[int, float] = {}
+        self._parked: deque[tuple] = deque()
+        if self._external_height:       # an input: matched before this side is ready
+            self._input_subs += (self.create_subscription(
+                PointStamped, topics.HEIGHT_REFERENCE, self._on_height, SAMPLE_QOS),)
+
+    def _log_start(self) -> None:
+        start = "at rest at the site" if self.vehicle0 is None else (
+            f"from {self.vehicle0.lat_rad / DEG:.6f} deg, {self.vehicle0.lon_rad / DEG:.6f} deg, "
+            f"{float(np.hypot(*self.vehicle0.vel_n[:2])):.3f} m/s")
         self.get_logger().info(
-            f"nav_frame {self.config.nav_frame}, vertical {self.config.vertical}, outputs at "
-            f"{self.config.output_rate_hz:g} Hz; site {self.site.latitude_deg:g} deg, "
-            f"{self.site.longitude_deg:g} deg, {self.site.height_m:g} m")
+            f"nav_frame {self.config.nav_frame}, mechanization {self.config.mechanization}, "
+            f"vertical {self.config.vertical}, outputs at {self.config.output_rate_hz:g} Hz; "
+            f"site {self.site.latitude_deg:g} deg, {self.site.longitude_deg:g} deg, "
+            f"{self.site.height_m:g} m; starts {start}")
 
     def _warm_up(self) -> None:
         """Navigate two samples on a throwaway navigator before the first ready ack.
@@ -233,8 +296,38 @@ class InsNode(Node):
     def _on_imu(self, msg: Imu) -> None:
         self._last_input = time.monotonic()
         w, a = msg.angular_velocity, msg.linear_acceleration
-        self.sync.add_imu(_stamp_ns(msg.header), (w.x, w.y, w.z), (a.x, a.y, a.z))
+        sample = (_stamp_ns(msg.header), (w.x, w.y, w.z), (a.x, a.y, a.z))
+        if self._external_height and (self._parked or sample[0] not in self._heights):
+            self._parked.append(sample)     # waits for the height reading of its stamp
+            return
+        self.sync.add_imu(*sample)
         self._maybe_process()
+
+    def _on_height(self, msg: PointStamped) -> None:
+        self._last_input = time.monotonic()
+        self._heights[_stamp_ns(msg.header)] = msg.point.z
+        self._release_parked()
+
+    def _release_parked(self, everything: bool = False) -> None:
+        """IMU samples whose height reading is in (all of them with ``everything``), in
+        order, into the synchroniser."""
+        released = False
+        while self._parked and (everything or self._parked[0][0] in self._heights):
+            self.sync.add_imu(*self._parked.popleft())
+            released = True
+        if released:
+            self._maybe_process()
+
+    def _height_readings(self, t_ns: np.ndarray) -> np.ndarray | None:
+        """The readings at the sample stamps ``t_ns`` (NaN where none came); None without
+        the external reference."""
+        if not self._external_height:
+            return None
+        out = np.array([self._heights.pop(t, np.nan) for t in t_ns.tolist()])
+        if len(self._heights) > self.config.sync_buffer_samples:   # readings never used
+            last = int(t_ns[-1])
+            self._heights = {t: z for t, z in self._heights.items() if t > last}
+        return out
 
     def _on_gimbal(self, msg: GimbalState) -> None:
         self._last_input = time.monotonic()
@@ -302,6 +395,8 @@ class InsNode(Node):
 
     def _flush(self) -> None:
         idle = time.monotonic() - self._last_input > WALL_TIMEOUT_S
+        if idle and self._parked:
+            self._release_parked(everything=True)   # the readings will not come
         if idle and (self.sync.pending or self._waiting):
             # nothing has arrived for a while: the partners will not come (end of a run
             # with a dead producer); release what waits rather than hold the graph
@@ -342,7 +437,8 @@ class InsNode(Node):
                 self._last_out_ns = int(seg.t_ns[0])  # prune truth of the new epoch only
             if len(seg) == 0:
                 continue
-            sol = self.nav.update(seg.t_ns, seg.dtheta_b, seg.dv_b, seg.rot_vehicle_imu)
+            sol = self.nav.update(seg.t_ns, seg.dtheta_b, seg.dv_b, seg.rot_vehicle_imu,
+                                  self._height_readings(seg.t_ns[1:]))
             self._publish(sol, seg.status)
             self._status |= int(np.bitwise_or.reduce(seg.status[_after(sol, len(seg)):],
                                                      initial=0))

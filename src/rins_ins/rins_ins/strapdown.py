@@ -30,6 +30,23 @@ Attitude, rotation vector with two-sample (previous-sample) coning correction:
     phi_k = dtheta_k + dtheta_{k-1} x dtheta_k / 12                         (S4)
     q_nb(k) = exp(-zeta) * q_nb(k-1) * exp(phi_k)                           (S5)
 
+Turn boundaries (S4a; W5 of :mod:`rins_ins.wander`, the same function): the two-sample
+terms (S4, S7) take the rate's change from the previous increments, but where the
+gimbal starts or stops a turn its rate steps, and the step times the Earth rate (the
+vehicle's rate on a ship) and the specific force gives false first-order terms
+``r x (W T) / 12`` and ``r x dv / 12`` per boundary (0.11 m of error-free floor in 2 h at
+10 Hz). With the gimbal's rotation over each sample from the encoders, ``r_k``
+(``Strapdown.update(gimbal_b=...)``; the Navigator passes it in block mode), the
+previous increments are taken as the block would have measured them turning as it
+does now, with ``d = r_k - r_{k-1}``:
+
+    dtheta_{k-1} <- r_k + (I + [d x] / 2) (dtheta_{k-1} - r_{k-1})
+    dv_{k-1}     <- (I + [d x] / 2) dv_{k-1}                                (S4a)
+
+unchanged within a turn or a stop (d = 0); exact to second order at both boundaries.
+What is left is third order, the in-turn residual (docs/navigation.md, "Floor against
+the IMU rate").
+
 Velocity, with the rotation and sculling compensation of the specific-force
 increment resolved in b(k-1), then in n(k-1), then rotated to n(k) to first order:
 
@@ -49,7 +66,9 @@ about a horizontal axis sees a specific-force scale error of ``theta^2 / 6``
 
 Vertical channel: ``ins.vertical: hold`` (default) sets ``h = height_ref_m`` and
 ``vU = 0`` after every update, the way a moored ship's INS is aided by its known
-height (sea level). ``free`` integrates (S12); it is unstable (the gravity
+height (sea level); ``ins.height_reference: external`` instead holds it to a measured
+height stream through a damping loop (H1-H3, wander kernel only: :mod:`rins_ins.wander`).
+``free`` integrates (S12); it is unstable (the gravity
 gradient ``2 g / R`` gives a divergence time constant ``sqrt(R / 2g)`` of about
 570 s), so free-inertial height is only meaningful for minutes.
 
@@ -85,7 +104,7 @@ from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import ARCSEC
 
 from .config import MECHANIZATION_WANDER, InsConfig
-from .wander import carried_from_geodetic, geodetic_state, wander_kernel
+from .wander import carried_from_geodetic, geodetic_state, gimbal_step_s, wander_kernel
 
 # The records crossing the kernel boundary: numpy structured arrays, read and written by
 # field name on both sides (numba compiles field access to fixed offsets: no cost).
@@ -98,12 +117,15 @@ CARRIED = np.dtype([
     ("prev_dtheta", np.float64, (3,)),  # the previous sample's increments, for the coning
     ("prev_dv", np.float64, (3,)),      # and sculling terms [rad], [m/s]
     ("has_prev", np.bool_),             # a previous sample exists
+    ("prev_gimbal", np.float64, (3,)),  # the previous sample's gimbal rotation (S4a) [rad]
 ], align=True)
 
 #: The kernel's settings (a record array of length 1): the vertical channel.
 SETTINGS = np.dtype([
-    ("hold_height", np.bool_),          # ins.vertical: hold
+    ("hold_height", np.bool_),          # ins.vertical: hold to the site height
     ("height_ref_m", np.float64),       # the height it is held at [m]
+    ("external_height", np.bool_),      # hold to the external reference (wander kernel, H1-H3)
+    ("height_gains", np.float64, (3,)),  # its loop gains k1, k2, k3 [1/s, 1/s^2, 1/s^3]
 ], align=True)
 
 #: One output of the kernel, at an output stamp: the fields of :class:`NavOutputs`
@@ -220,6 +242,7 @@ def initial_state(site: Site, config: InsConfig, rot_vehicle_imu0: ArrayLike = I
     lat = lat0 + dn / float(rm_h)
     lon = vehicle0.lon_rad + de / (float(rn_h) * np.cos(lat0))
     height = h0 + (0.0 if config.hold_height else du)
+    # (the velocity's U part is the true heave rate with height_reference: external)
     vel = np.asarray(config.initial_velocity_error_m_s, dtype=float) + vehicle0.vel_n
     if config.hold_height:
         vel[2] = 0.0
@@ -242,12 +265,14 @@ def output_times_ns(rate_hz: float, t0_ns: int, t1_ns: int) -> NDArray:
 
 
 @njit
-def _kernel(t_ns, dth, dv, out_t, settings, carried, out):
+def _kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal):
     """Sequential strapdown over N samples (equations S1-S12 of the module docstring).
 
     ``settings`` (:data:`SETTINGS`) and ``carried`` (:data:`CARRIED`, updated in place)
     are record arrays of length 1; the state at the ``out_t`` stamps is written to ``out``
-    (:data:`OUTPUT`, at least as long as ``out_t``). Returns the number of outputs written.
+    (:data:`OUTPUT`, at least as long as ``out_t``); ``gimbal`` (N, 3) the gimbal's
+    rotation over each sample in b axes (S4a), or (0, 3) without. Returns the number of
+    outputs written.
     """
     st = carried[0]
     hold = settings[0]["hold_height"]
@@ -277,6 +302,9 @@ def _kernel(t_ns, dth, dv, out_t, settings, carried, out):
     u1 = pdv[1]
     u2 = pdv[2]
     has_prev = st["has_prev"]
+    pg = st["prev_gimbal"]
+    g0, g1, g2 = pg[0], pg[1], pg[2]
+    use_gimbal = gimbal.shape[0] == n
     # skip output stamps at or before the chunk start (written by the previous chunk)
     while m < n_out and out_t[m] <= t_ns[0]:
         m += 1
@@ -312,6 +340,12 @@ def _kernel(t_ns, dth, dv, out_t, settings, carried, out):
         ph0 = a0
         ph1 = a1
         ph2 = a2
+        if use_gimbal:
+            # (S4a) the previous increments as if the gimbal had turned as it does now
+            r0, r1, r2 = gimbal[k, 0], gimbal[k, 1], gimbal[k, 2]
+            p0, p1, p2, u0, u1, u2 = gimbal_step_s(p0, p1, p2, u0, u1, u2, g0, g1, g2,
+                                                   r0, r1, r2)
+            g0, g1, g2 = r0, r1, r2
         if has_prev:
             s0 += ((p1 * b2 - p2 * b1) + (u1 * a2 - u2 * a1)) / 12.0
             s1 += ((p2 * b0 - p0 * b2) + (u2 * a0 - u0 * a2)) / 12.0
@@ -418,6 +452,7 @@ def _kernel(t_ns, dth, dv, out_t, settings, carried, out):
     pdv[1] = u1
     pdv[2] = u2
     st["has_prev"] = has_prev
+    pg[0], pg[1], pg[2] = g0, g1, g2
     return n_written
 
 
@@ -447,6 +482,8 @@ class Strapdown:
         self._settings = np.zeros(1, dtype=SETTINGS)
         self._settings["hold_height"] = config.hold_height
         self._settings["height_ref_m"] = self.height_ref_m
+        self._settings["external_height"] = config.external_height
+        self._settings["height_gains"] = config.height_loop_gains()
         self.reset(state)
 
     def reset(self, state: NavState) -> None:
@@ -484,8 +521,8 @@ class Strapdown:
                         vel_n=st["vel_n"].copy(), rot_n_b=st["rot_n_b"].copy())
 
     def update(self, t_ns: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike,
-               out_t_ns: ArrayLike | None = None, gimbal_b: ArrayLike | None = None
-               ) -> NavOutputs:
+               out_t_ns: ArrayLike | None = None, gimbal_b: ArrayLike | None = None,
+               height_ref_m: ArrayLike | None = None) -> NavOutputs:
         """Integrate N samples; return the state at the output stamps they cover.
 
         Parameters
@@ -500,8 +537,12 @@ class Strapdown:
             Output stamps; default :func:`output_times_ns` at ``output_rate_hz``.
             Only those in ``(t_ns[0], t_ns[-1]]`` are produced.
         gimbal_b : (N, 3), optional
-            The gimbal's rotation over each sample in b axes [rad] (from the encoders):
-            ``mechanization: wander`` uses it at turn boundaries (:mod:`rins_ins.wander`).
+            The gimbal's rotation over each sample in b axes [rad] (from the encoders),
+            for the coning and sculling terms at turn boundaries (S4a; W5 of
+            :mod:`rins_ins.wander`); None: the plain two-sample terms.
+        height_ref_m : (N,), optional
+            External height reference at ``t_ns[1:]`` [m] (``height_reference: external``;
+            NaN: no reading, the loop coasts); None: held at the constructor's height.
         """
         t = np.ascontiguousarray(t_ns, dtype=np.int64)
         dth = np.ascontiguousarray(dtheta_b, dtype=float).reshape(-1, 3)
@@ -521,12 +562,15 @@ class Strapdown:
         out = np.empty(len(out_t), dtype=OUTPUT) if len(out_t) else _NO_ROOM
         w = 0
         if n:
+            gim = _NO_GIMBAL if gimbal_b is None else \
+                np.ascontiguousarray(gimbal_b, dtype=float).reshape(n, 3)
             if self._wander:
-                gim = _NO_GIMBAL if gimbal_b is None else \
-                    np.ascontiguousarray(gimbal_b, dtype=float).reshape(n, 3)
-                w = wander_kernel(t, dth, dv, out_t, self._settings, self._carried, out, gim)
+                href = _NO_HEIGHT if height_ref_m is None else \
+                    np.ascontiguousarray(height_ref_m, dtype=float).reshape(n)
+                w = wander_kernel(t, dth, dv, out_t, self._settings, self._carried, out, gim,
+                                  href)
             else:
-                w = _kernel(t, dth, dv, out_t, self._settings, self._carried, out)
+                w = _kernel(t, dth, dv, out_t, self._settings, self._carried, out, gim)
             self._t_ns = int(t[-1])
         if w == 0:
             return _NO_OUTPUTS
@@ -539,6 +583,8 @@ class Strapdown:
 
 #: No gimbal rotations given (the wander kernel's one compiled signature).
 _NO_GIMBAL = np.zeros((0, 3))
+#: No external height reference given.
+_NO_HEIGHT = np.zeros(0)
 
 #: Room for no output (most chunks of the node): shared, and writable, so that the kernel
 #: keeps one compiled signature (nothing is ever written to it).

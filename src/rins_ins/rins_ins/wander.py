@@ -28,9 +28,61 @@ Turn boundaries (W5): the two-sample coning and sculling terms estimate the rate
 change from the previous increment; where the gimbal starts or stops a turn its rate
 steps, and on a moving vehicle the step times the sea-state rate gives a false coning
 of ``|dr| |w T| / 12`` per boundary (9e-8 rad at 100 Hz for a 0.05 rad/s roll). With the
-gimbal's rotation over each sample from the encoders, ``r_k``, the previous increment is
-taken as ``dtheta_{k-1} - r_{k-1} + r_k``: the same within a turn or a stop, and the
-rate step removed at its boundaries.
+gimbal's rotation over each sample from the encoders, ``r_k``, the previous increments
+are taken as the block would have measured them turning as it does now, with the rate
+step ``d = r_k - r_{k-1}``:
+
+    dtheta_{k-1} <- r_k + (I + [d x] / 2) (dtheta_{k-1} - r_{k-1}),
+    dv_{k-1}     <- (I + [d x] / 2) dv_{k-1}                                    (W5)
+
+(:func:`gimbal_step_s`; the geodetic kernel's S4a): the gimbal's part replaced, the rest
+turned by half the step (the mid-sample attitude offset of a block turning at the new
+rate), unchanged within a turn or a stop. Exact to second order at both boundaries: the
+plain replacement ``dtheta_{k-1} - r_{k-1} + r_k`` left ``(W_g T)^2 w_perp T / 24`` per
+turn start (the Earth rate or the sea-state rate ``w_perp`` across the turn axis, the
+gimbal rate ``W_g``): 131 m -> 28 m of error-free floor in 2 h at 1 Hz, 0.11 m -> 6 mm at
+10 Hz. What is left is third order, ``(W_g T)^3`` (docs/navigation.md).
+
+Factored gimbal (W6): on a ship the block turns at the gimbal rate ``W_g`` while the
+vehicle rolls, so the vehicle's rate turns in block axes, which the two-sample coning
+term follows only to third order: a residual ``~ (W_g T) (jerk) T^3`` per sample that the
+turn boundaries leave at random phases of the sea (0.081 m of ``ideal-transit`` floor in
+24 h at 100 Hz, a factor 8 per halving of T). With ``r_k`` from the encoders the attitude
+update factors the gimbal out, ``C_b(k-1)b(k) = exp(theta'_k) exp(r_k)``, ``theta'_k`` the
+vehicle's rotation over the sample in b(k-1) axes (:func:`factored_rotation_s`):
+
+    e = dtheta_k - r_k
+    theta'_k = e + r x e / 2 + r x (r x e) / 12                    (exact, constant rate)
+               + r x (theta'_k - theta'_{k-1}) / 12 + r x (theta'_k - 2 theta'_{k-1} + theta'_{k-2}) / 24
+    phi'_k = theta'_k + theta'_{k-1} x theta'_k / 12,   q_wb(k) = exp(-zeta) q_wb(k-1) exp(phi'_k) exp(r_k)
+
+with the previous rotations turned into b(k-1) axes by ``exp(-r_{k-1})``; the two
+difference terms are the vehicle rate's change and jerk as the turning block integrates
+them (``e = theta' - r x theta' / 2 - r x alpha T^2 / 12 - r x j T^3 / 24`` for
+``w = w0 + alpha s + j s^2 / 2``). It is the vehicle's own two-sample coning, in the
+vehicle's axes, and the gimbal's rotation exactly: ``ideal-transit`` 24 h 1.2 mm,
+``polar-transit`` 12 h 0.75 mm. The velocity update (S6-S7 with W5) is unchanged. Assumes
+a constant gimbal rate within a sample (true of the schedule's pieces, which start on
+sample stamps; a sample with a partial turn or an acceleration ramp is approximated).
+
+External height reference (``vertical: hold`` with ``height_reference: external``): the
+vertical channel runs free-inertially (S12) but is held to a measured height ``h_ref``
+(one reading per sample, ``href``; NaN: none, the loop coasts) by a third-order loop,
+the classic baro/depth-aided vertical channel, after each update:
+
+    e = h - h_ref(k)                                                            (H1)
+    h <- h - k1 e dt,   v_U <- v_U - k2 e dt,   a_U <- a_U + k3 e dt             (H2)
+    v_U(k) = v_U(k-1) + ... - a_U dt     (S9's vertical row, less the estimate)  (H3)
+
+with ``a_U`` the estimated vertical-acceleration error (a vertical accelerometer bias)
+and ``k1, k2, k3 = 3/tau, 3/tau^2, 1/tau^3`` (``ins.height_reference_tau_s``, default
+100 s): the error dynamics ``s^3 + k1 s^2 + (k2 - 2g/R) s + k3`` have a triple pole at
+``-1/tau`` (the gravity gradient ``2g/R = 3.1e-6 s^-2`` moves it by 1 % at 100 s). The
+vertical velocity thus follows the heave from the accelerometers, and the Coriolis term
+``2 W cos L v_U`` that ``height_reference: site`` (``v_U = 0``) misses is in. A constant
+vertical acceleration error leaves no steady velocity error (the third state); white
+reading noise ``sigma`` reaches the velocity filtered by the loop, about
+``sigma sqrt(dt / tau^3)`` (5e-6 m/s for 0.05 m at 100 Hz): negligible through Coriolis.
 
 On a moving vehicle the k-1 evaluation is first order in dt: the Earth rate in w
 changes at ``W v / R`` (9e-11 rad/s^2 at 15 kn), so the frame's rotation lags by
@@ -62,6 +114,9 @@ CARRIED_WANDER = np.dtype([
     ("prev_dv", np.float64, (3,)),
     ("prev_gimbal", np.float64, (3,)),  # the previous sample's gimbal rotation (W5) [rad]
     ("has_prev", np.bool_),
+    ("height_accel", np.float64),       # the height loop's vertical-acceleration estimate (H2)
+    ("prev_theta_v", np.float64, (2, 3)),  # the vehicle's rotations of the last two samples
+    ("n_theta_v", np.int64),            # in block axes (W6), and how many there are
 ], align=True)
 
 
@@ -109,6 +164,97 @@ def _to_geodetic(qe, h, v, q, out_geo, out_vel, out_q):
     qmul_s(qa, q, out_q)
 
 
+#: Largest change of the gimbal's rotation over a sample, relative to that rotation, that
+#: counts as smooth motion rather than a rate step (W5/S4a): a step from a stop is 1, the
+#: last part of a boundary spread over two samples its fraction; a two-axis continuous
+#: turn changes by (inner rate x sample interval), 0.002 at 100 Hz, 0.02 at 10 Hz.
+GIMBAL_STEP_RATIO: float = 0.1
+
+
+@njit
+def gimbal_step_s(p0, p1, p2, u0, u1, u2, g0, g1, g2, r0, r1, r2):
+    """The previous increments as if the gimbal had turned as it does now (W5).
+
+    ``p`` = dtheta_{k-1}, ``u`` = dv_{k-1} (block axes), ``g`` = r_{k-1} and ``r`` = r_k
+    the gimbal's rotations over samples k-1 and k; returns ``(p', u')`` (six floats)::
+
+        p' = r_k + (I + [d x] / 2) (dtheta_{k-1} - r_{k-1}),  u' = (I + [d x] / 2) dv_{k-1}
+
+    with the rate step ``d = r_k - r_{k-1}``: the gimbal's part of the increment
+    replaced, the rest (Earth rate, vehicle rate, specific force) turned by half the
+    step, as a block turning at the new rate would have seen it over k-1 (mid-sample).
+    Within a turn or a stop ``d = 0``: the increments are returned unchanged. So are they
+    where the gimbal's rotation changes smoothly (``|d| <= GIMBAL_STEP_RATIO *
+    max(|r_k|, |r_{k-1}|)``: a two-axis continuous turn, an acceleration ramp): there the
+    change is genuine coning of the block, which the two-sample terms must keep
+    (removing it cost 31 m in 10 min on ``dual-continuous``); only a step is removed.
+    """
+    d0, d1, d2 = r0 - g0, r1 - g1, r2 - g2
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    rr = max(r0 * r0 + r1 * r1 + r2 * r2, g0 * g0 + g1 * g1 + g2 * g2)
+    if dd == 0.0 or dd <= GIMBAL_STEP_RATIO * GIMBAL_STEP_RATIO * rr:
+        return p0, p1, p2, u0, u1, u2
+    e0, e1, e2 = p0 - g0, p1 - g1, p2 - g2
+    q0 = r0 + e0 + 0.5 * (d1 * e2 - d2 * e1)
+    q1 = r1 + e1 + 0.5 * (d2 * e0 - d0 * e2)
+    q2 = r2 + e2 + 0.5 * (d0 * e1 - d1 * e0)
+    v0 = u0 + 0.5 * (d1 * u2 - d2 * u1)
+    v1 = u1 + 0.5 * (d2 * u0 - d0 * u2)
+    v2 = u2 + 0.5 * (d0 * u1 - d1 * u0)
+    return q0, q1, q2, v0, v1, v2
+
+
+@njit
+def _rot_back(r0, r1, r2, v):
+    """``exp(-[r x]) v`` to second order in ``r`` (|r| <= 0.02 rad: 1e-6 * |r|^3 / 6
+    relative left), as three floats (scalars: no array per sample in the hot loop)."""
+    c0 = r1 * v[2] - r2 * v[1]
+    c1 = r2 * v[0] - r0 * v[2]
+    c2 = r0 * v[1] - r1 * v[0]
+    return (v[0] - c0 + 0.5 * (r1 * c2 - r2 * c1), v[1] - c1 + 0.5 * (r2 * c0 - r0 * c2),
+            v[2] - c2 + 0.5 * (r0 * c1 - r1 * c0))
+
+
+@njit
+def factored_rotation_s(a0, a1, a2, r0, r1, r2, g0, g1, g2, hist, n_hist, out):
+    """The vehicle's rotation over sample k in block axes, gimbal factored out (W6).
+
+    ``a`` = dtheta_k, ``r`` = r_k, ``g`` = r_{k-1} (block axes); ``hist`` (2, 3): the
+    vehicle rotations of samples k-1 and k-2 (``theta'``, in the axes of b(k-2) and b(k-2)),
+    ``n_hist`` how many of them exist. Writes ``phi'`` (with the vehicle's two-sample
+    coning) to ``out`` (3,), updates ``hist`` in place and returns the new count. The
+    attitude update is then ``q_nb <- q_nb exp(phi') exp(r_k)``.
+    """
+    e0, e1, e2 = a0 - r0, a1 - r1, a2 - r2
+    # theta' = e + r x e / 2 + r x (r x e) / 12 (exact for a constant vehicle rate)
+    c0 = r1 * e2 - r2 * e1
+    c1 = r2 * e0 - r0 * e2
+    c2 = r0 * e1 - r1 * e0
+    t0 = e0 + 0.5 * c0 + (r1 * c2 - r2 * c1) / 12.0
+    t1 = e1 + 0.5 * c1 + (r2 * c0 - r0 * c2) / 12.0
+    t2 = e2 + 0.5 * c2 + (r0 * c1 - r1 * c0) / 12.0
+    if n_hist >= 1:
+        p0, p1, p2 = _rot_back(g0, g1, g2, hist[0])   # theta'_{k-1} in b(k-1) axes
+        d0, d1, d2 = (t0 - p0) / 12.0, (t1 - p1) / 12.0, (t2 - p2) / 12.0
+        if n_hist >= 2:
+            q0, q1, q2 = _rot_back(g0, g1, g2, hist[1])   # theta'_{k-2} in b(k-1) axes
+            d0 += (t0 - 2.0 * p0 + q0) / 24.0
+            d1 += (t1 - 2.0 * p1 + q1) / 24.0
+            d2 += (t2 - 2.0 * p2 + q2) / 24.0
+        # the vehicle rate's change (alpha T^2, jerk T^3) seen by the turning block
+        t0 += r1 * d2 - r2 * d1
+        t1 += r2 * d0 - r0 * d2
+        t2 += r0 * d1 - r1 * d0
+        out[0] = t0 + (p1 * t2 - p2 * t1) / 12.0
+        out[1] = t1 + (p2 * t0 - p0 * t2) / 12.0
+        out[2] = t2 + (p0 * t1 - p1 * t0) / 12.0
+        hist[1, 0], hist[1, 1], hist[1, 2] = p0, p1, p2
+    else:
+        out[0], out[1], out[2] = t0, t1, t2
+    hist[0, 0], hist[0, 1], hist[0, 2] = t0, t1, t2
+    return min(n_hist + 1, 2)
+
+
 @njit
 def _transport(z0, z1, z2, rm_h, rn_h, vx, vy, out):
     """omega_ew_w (W2, W3) for the Earth's axis ``z`` in w and the velocity (vx, vy)."""
@@ -123,15 +269,21 @@ def _transport(z0, z1, z2, rm_h, rn_h, vx, vy, out):
 
 
 @njit
-def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal):
+def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
     """Sequential wander-azimuth strapdown over N samples (module doc); the arguments and
     the return value are those of :func:`rins_ins.strapdown._kernel` (``carried`` is a
     :data:`CARRIED_WANDER` record array; ``out`` gets geodetic/ENU outputs), plus
     ``gimbal`` (N, 3): the gimbal's rotation over each sample in block axes from the
-    encoders (W5), or (0, 3) without."""
+    encoders (W5), or (0, 3) without; and ``href`` (N,): the external height reference at
+    the sample stamps (H1-H3; NaN: no reading), or (0,) without (then the height is held
+    at ``height_ref_m``, as ``height_reference: site``)."""
     st = carried[0]
-    hold = settings[0]["hold_height"]
+    use_ref = settings[0]["external_height"] and href.shape[0] == dth.shape[0]
+    hold = settings[0]["hold_height"] or (settings[0]["external_height"] and not use_ref)
     h_ref = settings[0]["height_ref_m"]
+    k1, k2, k3 = settings[0]["height_gains"][0], settings[0]["height_gains"][1], \
+        settings[0]["height_gains"][2]
+    acc_est = st["height_accel"]
     n = dth.shape[0]
     n_out = out_t.shape[0]
     m = 0
@@ -150,6 +302,10 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal):
     pg = st["prev_gimbal"]
     g0, g1, g2 = pg[0], pg[1], pg[2]
     use_gimbal = gimbal.shape[0] == n
+    th_hist = np.empty((2, 3))
+    th_hist[:, :] = st["prev_theta_v"]
+    n_th = st["n_theta_v"]
+    phv = np.empty(3)
     qa = np.empty(4)
     qb = np.empty(4)
     qt = np.empty(4)
@@ -199,11 +355,13 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal):
         s2 = b2 + 0.5 * c2 + (a0 * c1 - a1 * c0) / 6.0
         ph0, ph1, ph2 = a0, a1, a2
         if use_gimbal:
-            # (W5) the previous increment as if the gimbal had turned as it does now
+            # (W6) the attitude with the gimbal's rotation factored out
             r0, r1, r2 = gimbal[k, 0], gimbal[k, 1], gimbal[k, 2]
-            p0 += r0 - g0
-            p1 += r1 - g1
-            p2 += r2 - g2
+            n_th = factored_rotation_s(a0, a1, a2, r0, r1, r2, g0, g1, g2, th_hist, n_th,
+                                       phv)
+            # (W5) the previous increments as if the gimbal had turned as it does now
+            p0, p1, p2, u0, u1, u2 = gimbal_step_s(p0, p1, p2, u0, u1, u2, g0, g1, g2,
+                                                   r0, r1, r2)
             g0, g1, g2 = r0, r1, r2
         if has_prev:
             s0 += ((p1 * b2 - p2 * b1) + (u1 * a2 - u2 * a1)) / 12.0
@@ -222,10 +380,16 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal):
         w2 = 2.0 * wie2
         vx1 = vx + f0 - (w1 * vz - w2 * vy) * dt
         vy1 = vy + f1 - (w2 * vx - w0 * vz) * dt
-        vz1 = vz + f2 - (w0 * vy - w1 * vx) * dt - g * dt
-        # attitude (S5)
-        qrotvec_s(ph0, ph1, ph2, qa)
-        qmul_s(q, qa, qt)
+        vz1 = vz + f2 - (w0 * vy - w1 * vx) * dt - g * dt - acc_est * dt
+        # attitude (S5; W6: q exp(phi') exp(r))
+        if use_gimbal:
+            qrotvec_s(phv[0], phv[1], phv[2], qa)
+            qmul_s(q, qa, qc)
+            qrotvec_s(r0, r1, r2, qa)
+            qmul_s(qc, qa, qt)
+        else:
+            qrotvec_s(ph0, ph1, ph2, qa)
+            qmul_s(q, qa, qt)
         qrotvec_s(-z0, -z1, -z2, qb)
         for i in range(4):
             qe_old[i] = qe[i]
@@ -245,6 +409,12 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal):
             h = h_ref
         else:
             h = h_old + 0.5 * (vz_old + vz1) * dt
+            if use_ref and not np.isnan(href[k]):
+                # the external height reference's loop (H2)
+                e = h - href[k]
+                h -= k1 * e * dt
+                vz1 -= k2 * e * dt
+                acc_est += k3 * e * dt
         vx, vy, vz = vx1, vy1, vz1
         p0, p1, p2 = a0, a1, a2
         u0, u1, u2 = b0, b1, b2
@@ -290,6 +460,9 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal):
     pdv[0], pdv[1], pdv[2] = u0, u1, u2
     pg[0], pg[1], pg[2] = g0, g1, g2
     st["has_prev"] = has_prev
+    st["height_accel"] = acc_est
+    st["prev_theta_v"][:, :] = th_hist
+    st["n_theta_v"] = n_th
     return n_written
 
 

@@ -24,6 +24,7 @@ from rins_ins.navigator import (
     unrotate_increments,
     vehicle_attitude,
 )
+from rins_ins.strapdown import Strapdown, initial_state
 from rins_kinematics.schedule import yuan16
 from rins_kinematics.truth import Truth, earth_rate_vehicle, specific_force_vehicle
 
@@ -170,9 +171,11 @@ def test_slerp_halfway():
 
 
 def test_late_encoder_angles_touch_only_the_attitude():
-    # encoder one sample (10 ms) late. Block mode: only the attitude output is wrong,
-    # by the turn during the latency (12 deg/s * 10 ms = 0.12 deg during turns); the
-    # position is bit-identical. Vehicle mode: the late angles define a frame rigidly
+    # encoder one sample (10 ms) late. Block mode: the attitude output is wrong by the
+    # turn during the latency (12 deg/s * 10 ms = 0.12 deg during turns); the position
+    # only through the turn-boundary terms (S4a), applied one sample late: within the
+    # algorithmic floor, less than the plain two-sample terms' (no encoder at all) and
+    # measured 1.7e-7 m of 6.1e-6 m. Vehicle mode: the late angles define a frame rigidly
     # tied to the block (block * late^-1), and (U2) gives that frame's exact
     # increments (the late turn boundaries still fall on sample stamps), so the
     # solution is exact for that frame: the same attitude error, no position error.
@@ -195,7 +198,12 @@ def test_late_encoder_angles_touch_only_the_attitude():
             out[frame, src] = (np.max(np.hypot(n, e)),
                                np.max(angle(s.rot_n_vehicle, SITE.rot_n_vehicle)))
     turn_in_latency = 12 * np.pi / 180 * 0.01
-    assert out["block", "late"][0] == out["block", "exact"][0]
+    plain = Strapdown(initial_state(SITE, InsConfig()), InsConfig()).update(t, dth, dv)
+    n, e, _ = earth.position_error_m(plain.lat_rad, plain.lon_rad, plain.height_m,
+                                     SITE.lat_rad, SITE.lon_rad, SITE.height_m)
+    floor_plain = np.max(np.hypot(n, e))
+    assert abs(out["block", "late"][0] - out["block", "exact"][0]) < 0.1 * floor_plain
+    assert out["block", "exact"][0] < floor_plain
     assert_allclose(out["block", "late"][1], turn_in_latency, rtol=1e-3)
     assert_allclose(out["vehicle", "late"][1], turn_in_latency, rtol=1e-3)
     assert out["vehicle", "late"][0] < 1e-5

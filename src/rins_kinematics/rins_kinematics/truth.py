@@ -59,8 +59,10 @@ A moving vehicle (``vehicle.motion`` moored or transit)
 
     omega_ib_b(t) = rot_imu_vehicle(t) omega_iv_v(t) + omega_vi_i(t),   f_b(t) = rot_imu_vehicle(t) f_v(t),
 
-by composite Gauss-Legendre quadrature within each schedule piece (error bound in its
-Notes; a test holds it to 1e-12 rad and 1e-10 m/s of an adaptive quadrature). The
+interpolated per block of absolute time between the breakpoints of the schedule and of
+the vehicle's route and integrated exactly (:mod:`rins_kinematics.chebyshev`; degree from
+an analytic error bound, in its Notes; a test holds it to 1e-12 rad and 1e-10 m/s of an
+adaptive quadrature), with the lever arm's terms for the block's total inertial rate. The
 static vehicle keeps the closed forms above (:class:`Truth`), bit for bit.
 """
 from __future__ import annotations
@@ -71,10 +73,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common import earth
+from rins_common.errors import UserError
+from rins_common.gravity_field import GravityField
 from rins_common.jit import njit
-from rins_common.rotation import quat_conj, quat_mul, quat_rotate
+from rins_common.rotation import quat_conj, quat_mul, quat_rotate, quat_to_dcm
 from rins_common.site import Site
+from rins_common.timing import sample_index, sample_times_ns, stamp_ns
 from rins_common.units import NS
+from rins_kinematics import chebyshev as cheb
 from rins_kinematics.schedule import PHASE_TURN, Schedule
 
 #: Gauss-Legendre order per panel for accelerating turn pieces.
@@ -83,6 +89,11 @@ GL_NODES: int = 16
 GL_PANEL_RAD: float = 0.5
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(GL_NODES)
+
+#: Most samples per schedule cycle that :meth:`Truth.cache_cycle` tabulates (160 bytes each
+#: with their offsets, lengths and repeated rows: 170 MB at this bound, 720 s at 1 kHz
+#: 130 MB; 720 s at 100 Hz is 72 000 samples, 30 MB).
+CYCLE_CACHE_MAX_SAMPLES: int = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -127,9 +138,17 @@ def earth_rate_vehicle(site: Site) -> NDArray:
 
 
 def specific_force_vehicle(site: Site) -> NDArray:
-    """Specific force of the moored vehicle in its frame [m/s^2], (3,): ``-gravity``."""
-    return quat_rotate(quat_conj(site.rot_n_vehicle),
-                       -earth.gravity_n(site.lat_rad, site.height_m))
+    """Specific force of the moored vehicle in its frame [m/s^2], (3,): ``-gravity``.
+
+    The actual gravity: normal gravity plus the site's disturbance
+    (:mod:`rins_common.gravity_field`, ``site.gravity.*``; none by default, and then the
+    value is the normal one bit for bit).
+    """
+    g_n = earth.gravity_n(site.lat_rad, site.height_m)
+    if not site.gravity.normal:
+        g_n = g_n + GravityField(site.gravity).disturbance_n(
+            site.lat_rad, site.lon_rad, site.height_m)[0]
+    return quat_rotate(quat_conj(site.rot_n_vehicle), -g_n)
 
 
 class Truth:
@@ -163,6 +182,7 @@ class Truth:
         self._cw = self._coefficients(q0_inv, a, earth_rate_vehicle(site), self._axis_i)
         self._cf = self._coefficients(q0_inv, a, specific_force_vehicle(site),
                                       np.zeros_like(a))
+        self._table: _CycleTable | None = None
 
     def _coefficients(self, q0_inv: NDArray, a: NDArray, v: NDArray, gimbal: NDArray
                       ) -> NDArray:
@@ -204,9 +224,95 @@ class Truth:
             return np.zeros((0, 3)), np.zeros((0, 3))
         if np.any(np.diff(t) <= 0):
             raise ValueError("t_ns must be strictly increasing")
+        if self._table is not None:
+            hit = self._tabulated(t)
+            if hit is not None:
+                return hit
+        return self._direct(t)
+
+    def _direct(self, t: NDArray) -> tuple[NDArray, NDArray]:
+        """The increments computed from the schedule's pieces (no table)."""
         dth, dv = _split_at_pieces(self.schedule, t, self._smooth)
         if self._lever:
             self._add_rate_steps(t, dv)
+        return dth, dv
+
+    def cache_cycle(self, rate_hz: float) -> bool:
+        """Tabulate one schedule cycle of increments on the sample grid of ``rate_hz``.
+
+        The moored truth is periodic in the schedule's cycle: every integral depends on a
+        sample interval only through its offset in the cycle (exact integer ns,
+        :meth:`Schedule.locate`) and its length (the Earth rate and gravity are constant in
+        the vehicle frame). When the stamps repeat after a whole number ``n`` of samples
+        per cycle, ``t_{k+n} = t_k + cycle`` exactly, a later cycle's increments are the
+        table's bit for bit. The table is computed once over the second cycle
+        ``[cycle, 2 cycle]``: the first lacks the lever arm's rate step at ``t = 0``
+        (the run starts at rest). :meth:`increments` takes intervals that start at or
+        after ``cycle`` from it when their offsets and lengths equal the table's
+        (checked on the integers at every call), and computes everything directly
+        otherwise; what it returns from the table is a read-only view of it.
+
+        Parameters
+        ----------
+        rate_hz : float
+            IMU sample rate [Hz] (stamps of :func:`rins_common.timing.sample_times_ns`).
+
+        Returns
+        -------
+        bool
+            Whether a table was built (no cycle, a grid that does not close on the
+            cycle, or more than :data:`CYCLE_CACHE_MAX_SAMPLES` samples: no table).
+        """
+        self._table = None
+        c = int(self.schedule.cycle_ns)
+        n = sample_index(rate_hz, c) if c > 0 else 0
+        if not 0 < n <= CYCLE_CACHE_MAX_SAMPLES or stamp_ns(rate_hz, n) != c:
+            return False
+        t = sample_times_ns(rate_hz, n, 2 * n + 1)
+        if int(t[-1]) != 2 * c:
+            return False
+        # the runs of a Monte Carlo study share their truth: one table per process
+        key = (type(self).__qualname__, self.schedule.to_yaml(), self._cw.tobytes(),
+               self._cf.tobytes(), self.lever_arm_m.tobytes(), float(rate_hz))
+        self._table = _TABLES.get(key)
+        if self._table is None:
+            dth, dv = self._direct(t)
+            # the rows repeated past the cycle's end by a default chunk, so that a chunk is
+            # a slice of them (no copy)
+            more = np.arange(n + _TABLE_SPILL_ROWS) % n
+            self._table = _CycleTable(off_ns=t[:-1] - c, span_ns=np.diff(t), dth=dth, dv=dv,
+                                      dth_rows=dth[more], dv_rows=dv[more])
+            for a in (self._table.off_ns, self._table.span_ns, dth, dv, self._table.dth_rows,
+                      self._table.dv_rows):
+                a.flags.writeable = False
+            if len(_TABLES) >= _TABLES_KEPT:
+                _TABLES.pop(next(iter(_TABLES)))
+            _TABLES[key] = self._table
+        return True
+
+    def _tabulated(self, t: NDArray) -> tuple[NDArray, NDArray] | None:
+        """The increments with the intervals from the second cycle on taken from the
+        table (:meth:`cache_cycle`); None when those do not match it exactly."""
+        tab = self._table
+        c = int(self.schedule.cycle_ns)
+        head = int(np.searchsorted(t[:-1], c))          # intervals starting before `cycle`
+        if head == len(t) - 1:
+            return None
+        off = int(t[head]) % c
+        j0 = int(np.searchsorted(tab.off_ns, off))
+        # the first offset and every length equal: then every offset does (both grids
+        # advance by the same lengths, and the table's closes on the cycle)
+        if j0 == len(tab.off_ns) or int(tab.off_ns[j0]) != off or not np.array_equal(
+                _cyclic_rows(tab.span_ns, j0, len(t) - 1 - head), np.diff(t[head:])):
+            return None
+        m = len(t) - 1 - head
+        if j0 + m <= len(tab.dth_rows):     # read-only views of the repeated table
+            dth, dv = tab.dth_rows[j0:j0 + m], tab.dv_rows[j0:j0 + m]
+        else:
+            dth, dv = _cyclic_rows(tab.dth, j0, m), _cyclic_rows(tab.dv, j0, m)
+        if head:
+            dth0, dv0 = self._direct(t[:head + 1])
+            dth, dv = np.concatenate([dth0, dth]), np.concatenate([dv0, dv])
         return dth, dv
 
     def _add_rate_steps(self, t: NDArray, dv: NDArray) -> None:
@@ -307,9 +413,60 @@ class Truth:
         w = np.tile(_GL_W, panels) / (2.0 * panels)
         tau = tau_a[:, None] + T[:, None] * u[None, :]
         theta, _, _ = self.schedule.eval_pieces(np.repeat(idx, len(u)).reshape(tau.shape), tau)
-        ic = T * (np.cos(theta) @ w)
-        is_ = T * (np.sin(theta) @ w)
+        # a row-wise sum, not a matrix product: BLAS rounds a row differently by where it
+        # falls in the batch, and each row's increment must not depend on its neighbours
+        # (chunking, the cycle table)
+        ic = T * np.sum(np.cos(theta) * w, axis=1)
+        is_ = T * np.sum(np.sin(theta) * w, axis=1)
         return ic, is_
+
+
+@dataclass(frozen=True)
+class _CycleTable:
+    """Increments of one schedule cycle on a sample grid (:meth:`Truth.cache_cycle`).
+
+    Attributes
+    ----------
+    off_ns : (n,) int64
+        Interval starts within the cycle [ns], increasing from 0.
+    span_ns : (n,) int64
+        Interval lengths [ns].
+    dth, dv : (n, 3) float
+        ``dtheta_b`` [rad] and ``dv_b`` [m/s] of each interval, IMU block axes.
+    dth_rows, dv_rows : (n + _TABLE_SPILL_ROWS, 3) float
+        The same, repeated cyclically past the cycle's end.
+    """
+
+    off_ns: NDArray
+    span_ns: NDArray
+    dth: NDArray
+    dv: NDArray
+    dth_rows: NDArray
+    dv_rows: NDArray
+
+
+#: Tables of :meth:`Truth.cache_cycle` by everything that determines them (the Truth
+#: class, the schedule, the per-piece Earth-rate and gravity vectors, the lever arm, the
+#: rate), the oldest dropped beyond :data:`_TABLES_KEPT`; read-only once made.
+_TABLES: dict[tuple, _CycleTable] = {}
+_TABLES_KEPT = 4
+#: Rows a table repeats past its cycle: a batch chunk (2^17 samples) starting anywhere in
+#: the cycle is then one slice of them [samples].
+_TABLE_SPILL_ROWS = 1 << 17
+
+
+def _cyclic_rows(a: NDArray, j0: int, m: int) -> NDArray:
+    """Rows ``j0, j0 + 1, ..., j0 + m - 1`` of ``a``, indices taken modulo ``len(a)``
+    (a new array; copied slice by slice)."""
+    out = np.empty((m,) + a.shape[1:], dtype=a.dtype)
+    n = len(a)
+    pos, j = 0, j0
+    while pos < m:
+        k = min(n - j, m - pos)
+        out[pos:pos + k] = a[j:j + k]
+        pos += k
+        j = 0
+    return out
 
 
 def _split_at_pieces(schedule: Schedule, t: NDArray, smooth) -> tuple[NDArray, NDArray]:
@@ -358,12 +515,73 @@ def truth_increments(schedule: Schedule, site: Site, t_ns: ArrayLike
     return Truth(schedule, site).increments(t_ns)
 
 
-#: Gauss-Legendre nodes per panel for the increments of a moving vehicle.
-VEHICLE_GL_NODES: int = 4
-#: Largest phase advance of the fastest motion (gimbal plus sea state) over one panel [rad].
-VEHICLE_PANEL_RAD: float = 0.3
+class CycleStamps:
+    """A function of the schedule's cycle offset, tabulated at the sample stamps of a cycle.
 
-_VGL_X, _VGL_W = np.polynomial.legendre.leggauss(VEHICLE_GL_NODES)
+    Whatever depends on a stamp only through its offset in the schedule's cycle (exact
+    integer ns, :meth:`Schedule.locate`), such as the gimbal attitude the schedule gives or
+    that exact encoders report, is the same at ``t`` and ``t + cycle``: evaluated once at
+    the stamps of one cycle, it is read back for any later stamp on the same grid, bit for
+    bit (the same operations on the same operands). Build with :meth:`build`.
+
+    Attributes
+    ----------
+    off_ns : (n,) int64
+        The stamps' offsets in the cycle [ns], increasing from 0.
+    values : (n, ...) ndarray
+        ``fn`` at those stamps (read-only).
+    """
+
+    def __init__(self, cycle_ns: int, off_ns: NDArray, values: NDArray):
+        self.cycle_ns = int(cycle_ns)
+        self.off_ns = off_ns
+        self.values = values
+        self.values.flags.writeable = False
+        # the stamps and values continued cyclically past the cycle's end by a batch
+        # chunk, offsets unwrapped: a run of consecutive stamps is one slice of them
+        n = len(off_ns)
+        j = np.arange(n + _TABLE_SPILL_ROWS)
+        self._unwrapped = off_ns[j % n] + (j // n) * self.cycle_ns
+        self._rows = values[j % n]
+
+    @classmethod
+    def build(cls, cycle_ns: int, rate_hz: float, fn, max_samples: int = CYCLE_CACHE_MAX_SAMPLES
+              ) -> CycleStamps | None:
+        """``fn`` (int64 stamps (n,) -> (n, ...) array) at the stamps of the second cycle,
+        or None when the sample grid of ``rate_hz`` does not repeat with the cycle exactly
+        (or needs more than ``max_samples`` samples per cycle)."""
+        c = int(cycle_ns)
+        n = sample_index(rate_hz, c) if c > 0 else 0
+        if not 0 < n <= max_samples or stamp_ns(rate_hz, n) != c:
+            return None
+        t = sample_times_ns(rate_hz, n, 2 * n + 1)
+        if int(t[-1]) != 2 * c:
+            return None
+        return cls(c, t[:-1] - c, np.ascontiguousarray(fn(t[:-1])))
+
+    def lookup(self, t_ns: ArrayLike) -> NDArray | None:
+        """``fn`` at the stamps ``t_ns`` (M,) from the table (a new array), or None when
+        one of them is not on the table's grid (then evaluate ``fn`` itself)."""
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        if len(t) == 0 or np.any(t < 0):
+            return None
+        n, m = len(self.off_ns), len(t)
+        off0 = int(t[0]) % self.cycle_ns
+        j0 = int(np.searchsorted(self.off_ns, off0))
+        if j0 < n and int(self.off_ns[j0]) == off0 and j0 + m <= len(self._unwrapped) and \
+                np.array_equal(t - t[0], self._unwrapped[j0:j0 + m] - self._unwrapped[j0]):
+            return self._rows[j0:j0 + m].copy()          # consecutive stamps (the usual)
+        off = t % self.cycle_ns
+        rows = np.minimum(np.searchsorted(self.off_ns, off), n - 1)
+        if not np.array_equal(self.off_ns[rows], off):
+            return None
+        return self.values[rows]
+
+
+#: Largest interpolation error of the moving vehicle's angular rate [rad/s] and specific
+#: force [m/s^2] (VehicleTruth): 1e-14 rad and 1e-12 m/s over a 1 s sample.
+VEHICLE_TOL_RAD_S: float = 1e-14
+VEHICLE_TOL_M_S2: float = 1e-12
 
 
 class VehicleTruth:
@@ -376,30 +594,75 @@ class VehicleTruth:
     vehicle : rins_kinematics.vehicle.Vehicle
         The vehicle's trajectory; its ``site`` is the start.
     lever_arm_m : (3,) array_like
-        Must be zero: the lever-arm terms of a moving vehicle are not modelled yet.
+        Position of the accelerometers relative to the gimbal's rotation centre (which
+        rides the vehicle's reference point), IMU block axes [m] (``imu.lever_arm_m``).
 
     Notes
     -----
-    ``dtheta_b = int (C_b_v omega_iv_v + omega_vb_b) dt`` and ``dv_b = int C_b_v f_v dt``
-    with ``C_b_v = rot_vehicle_imu^-1`` from the schedule's pieces: intervals are split at
-    the piece boundaries (the gimbal rate may jump there), and each part is integrated by
-    composite Gauss-Legendre, 4 nodes per panel, panels of at most 0.3 rad of the fastest
-    phase (gimbal rate plus twice the highest sea-state frequency): the remainder
-    ``(n!)^4 / ((2n+1) ((2n)!)^3) (w T)^(2n)`` is below 4e-14 of the increment. The
-    gimbal's own rate integrates exactly, ``(q0* a) rate(tau_mid) T`` (linear in time).
+    ``dtheta_b = int omega_ib_b dt`` with ``omega_ib_b = C_b_v omega_iv_v + omega_vb_b`` and
+    ``dv_b = int f_b dt`` with ``f_b = C_b_v f_v + omega_ib_b x (omega_ib_b x r)`` plus
+    ``(omega_ib_b(t_k^-) - omega_ib_b(t_{k-1}^-)) x r`` (the tangential term
+    ``int alpha x r`` in closed form, including the velocity steps where the gimbal rate
+    jumps; left limits put a step on a stamp into the interval it starts, as
+    :class:`Truth` does). ``C_b_v = rot_vehicle_imu^-1`` comes from the schedule's pieces,
+    ``omega_iv_v`` and ``f_v`` from the vehicle's trajectory. The integrand is smooth between
+    the breakpoints of the schedule and of the vehicle; it is interpolated per block of
+    absolute time and integrated exactly (:mod:`rins_kinematics.chebyshev`), with the
+    degree and block length chosen from the analytic bound of the integrand on a strip of
+    complex time (:meth:`strip_bounds`): interpolation error below :data:`VEHICLE_TOL_RAD_S`
+    and :data:`VEHICLE_TOL_M_S2`, so an increment over ``T <= 1 s`` is within 1e-14 rad and
+    1e-12 m/s of the exact integral (tested against ``scipy.integrate.quad``).
     """
 
     def __init__(self, schedule: Schedule, vehicle, lever_arm_m: ArrayLike = (0.0, 0.0, 0.0)):
-        if np.any(np.asarray(lever_arm_m, dtype=float) != 0.0):
-            raise ValueError("imu.lever_arm_m must be zero on a moving vehicle")
         self.schedule = schedule
         self.vehicle = vehicle
         self.site = vehicle.site
+        self.lever_arm_m = np.array(lever_arm_m, dtype=float).reshape(3)
+        self._lever = bool(np.any(self.lever_arm_m != 0.0))
         p = schedule.pieces
-        self._axis_i = np.asarray(p.axis_i, dtype=float)
+        self._gimbal = (np.ascontiguousarray(p.axis_v, dtype=float),
+                        np.ascontiguousarray(quat_to_dcm(p.q_turn0)),
+                        *(np.ascontiguousarray(a, dtype=float)
+                          for a in (p.theta0, p.rate0, p.accel, p.inner_ratio)))
         dur = (p.end_ns - p.start_ns) / NS
-        gimbal = float(np.max(np.abs(p.rate0) + np.abs(p.accel) * dur)) if len(dur) else 0.0
-        self._w_max = gimbal + 2.0 * vehicle.max_rate_rad_s + vehicle.sigma_dot
+        spin = 1.0 + np.abs(p.inner_ratio)
+        self._gimbal_rate = float(np.max(spin * (np.abs(p.rate0) + np.abs(p.accel) * dur),
+                                         initial=0.0))
+        self._gimbal_accel = float(np.max(spin * np.abs(p.accel), initial=0.0))
+        bw, bf = self.strip_bounds()
+        try:
+            self.block_ns, self.degree = cheb.choose_degree((bw, bf), (VEHICLE_TOL_RAD_S,
+                                                                       VEHICLE_TOL_M_S2))
+        except ValueError:
+            raise UserError("vehicle.*_period_s, vehicle.*_amplitude_*: the sea-state motion "
+                            "is too fast for the exact truth (no Chebyshev block of "
+                            f">= {cheb.BLOCK_NS_CANDIDATES[0] / NS:g} s and degree <= "
+                            f"{cheb.MAX_DEGREE} meets the bound); allowed: longer periods or "
+                            "smaller amplitudes") from None
+        self._x = cheb.chebyshev_points(self.degree)
+        self._v2c = cheb.values_to_coefficients(self.degree)
+
+    def strip_bounds(self):
+        """Bounds of ``|omega_ib_b|`` [rad/s] and ``|f_b|`` [m/s^2] on ``|Im t| <= y``.
+
+        Returns two vectorised callables of ``y`` [s]: the vehicle's bounds
+        (:meth:`rins_kinematics.vehicle.Vehicle.strip_bound`) times the growth
+        ``exp(rate_max y)`` of the gimbal's rotation, plus the gimbal's own rate
+        (``rate + accel y`` at complex time) and the lever arm's centripetal term.
+        """
+        r = float(np.linalg.norm(self.lever_arm_m))
+
+        def bw(y):
+            _, mw, _ = self.vehicle.strip_bound(y)
+            return np.exp(self._gimbal_rate * y) * (mw + self._gimbal_rate
+                                                    + self._gimbal_accel * y)
+
+        def bf(y):
+            _, _, mf = self.vehicle.strip_bound(y)
+            return np.exp(self._gimbal_rate * y) * mf + r * bw(y) ** 2
+
+        return bw, bf
 
     def increments(self, t_ns: ArrayLike) -> tuple[NDArray, NDArray]:
         """Exact ``(dtheta_b, dv_b)`` (N, 3) over ``[t_ns[i], t_ns[i+1]]`` (see
@@ -411,28 +674,105 @@ class VehicleTruth:
             return np.zeros((0, 3)), np.zeros((0, 3))
         if np.any(np.diff(t) <= 0):
             raise ValueError("t_ns must be strictly increasing")
-        return _split_at_pieces(self.schedule, t, self._smooth)
-
-    def _smooth(self, grid: NDArray) -> tuple[NDArray, NDArray]:
-        """Composite Gauss-Legendre over sub-intervals that each lie in one piece."""
-        T = np.diff(grid) / NS
-        _, idx, tau_a = self.schedule.locate(grid[:-1])
-        panels = max(1, int(np.ceil(self._w_max * float(np.max(T)) / VEHICLE_PANEL_RAD)))
-        u = ((np.arange(panels)[:, None] + 0.5 * (_VGL_X[None, :] + 1.0)) / panels).ravel()
-        w = np.tile(_VGL_W, panels) / (2.0 * panels)               # sums to 1
-        offs = T[:, None] * u[None, :]                             # (M, K) s
-        k = len(u)
-        _, _, q_vb = self.schedule.eval_pieces(np.repeat(idx, k), (tau_a[:, None] + offs).ravel())
-        t_abs = ((grid[:-1] / NS)[:, None] + offs).ravel()
-        _, _, w_iv_v, f_v, _, _ = self.vehicle.kinematics(t_abs)
-        q_bv = quat_conj(q_vb)
-        w_b = quat_rotate(q_bv, w_iv_v).reshape(len(T), k, 3)
-        f_b = quat_rotate(q_bv, f_v).reshape(len(T), k, 3)
-        dth = T[:, None] * np.einsum("mkj,k->mj", w_b, w)
-        dv = T[:, None] * np.einsum("mkj,k->mj", f_b, w)
-        _, rate_mid, _ = self.schedule.eval_pieces(idx, tau_a + 0.5 * T)
-        dth += self._axis_i[idx] * (rate_mid * T)[:, None]        # exact: rate linear in time
+        t0, t1 = int(t[0]), int(t[-1])
+        lo = max(t0 - self.block_ns, 0)
+        bps = np.concatenate([self.schedule.breakpoints(lo, t1 + 1),
+                              self.vehicle.breakpoints(lo, t1 + 1)])
+        edges = cheb.block_edges(t0, t1, self.block_ns, bps)
+        coef = self._coefficients(edges)                        # (B, 6, n+1)
+        anti, h1 = cheb.antiderivative(coef)
+        half = (0.5 * np.diff(edges) / NS)[:, None]
+        mean = np.ascontiguousarray(coef[:, :, 0])
+        total = mean * (2.0 * half) + half * h1
+        out = np.empty((len(t) - 1, 6))
+        cheb.sample_integrals(t, edges, mean, np.ascontiguousarray(anti.transpose(0, 2, 1)),
+                              total, out)
+        dth, dv = out[:, :3], out[:, 3:]
+        if self._lever:
+            w = np.empty((len(t), 3))
+            cheb.left_values(t, edges, np.ascontiguousarray(coef[:, :3].transpose(0, 2, 1)), w)
+            dv += np.cross(np.diff(w, axis=0), self.lever_arm_m)
         return dth, dv
+
+    def _coefficients(self, edges: NDArray) -> NDArray:
+        """Chebyshev coefficients (B, 6, n+1) of ``(omega_ib_b, f_b)`` in each block."""
+        start = edges[:-1]
+        half = 0.5 * np.diff(edges) / NS                        # (B,) s
+        offs = half[:, None] * (1.0 + self._x[None, :])         # (B, n+1) s from block start
+        _, idx, tau_a = self.schedule.locate(start)
+        seg = self.vehicle.segment_index(start)[:, None]         # the block's own segment
+        w_iv_v, f_v = self.vehicle.rates_forces((start / NS)[:, None] + offs, seg)
+        vals = np.empty((len(start), 6, len(self._x)))
+        _compose_gimbal(idx, tau_a[:, None] + offs, w_iv_v, f_v, *self._gimbal,
+                        self.lever_arm_m, vals)
+        coef = np.empty_like(vals)
+        cheb.transform(vals, self._v2c, coef)       # fixed summation order: chunk invariant
+        return coef
+
+
+@njit
+def _compose_gimbal(idx, tau, w_iv_v, f_v, axis_v, c_turn0, theta0, rate0, accel, ratio,
+                    lever, out):
+    """``omega_ib_b``, ``f_b`` (VehicleTruth Notes) at the nodes: ``out`` (B, 6, K).
+
+    Piece ``idx[b]`` at local times ``tau[b]`` (B, K) [s]; ``w_iv_v``, ``f_v`` (B, K, 3);
+    ``C_v_b = R(axis_v, theta) C_turn0 R(e_z, ratio theta)``,
+    ``omega_vb_b = C_b_v axis_v rate + e_z ratio rate``.
+    """
+    cvb = np.empty((3, 3))
+    m1 = np.empty((3, 3))
+    for b in range(tau.shape[0]):
+        p = idx[b]
+        ax = axis_v[p]
+        k = ratio[p]
+        for j in range(tau.shape[1]):
+            tt = tau[b, j]
+            th = theta0[p] + rate0[p] * tt + 0.5 * accel[p] * tt * tt
+            rate = rate0[p] + accel[p] * tt
+            c = np.cos(th)
+            s = np.sin(th)
+            for r in range(3):            # R(a, th) = c I + s [a x] + (1 - c) a a^T
+                for q in range(3):
+                    rr = (1.0 - c) * ax[r] * ax[q] + (c if r == q else 0.0)
+                    m1[r, q] = rr
+            m1[0, 1] -= s * ax[2]
+            m1[0, 2] += s * ax[1]
+            m1[1, 0] += s * ax[2]
+            m1[1, 2] -= s * ax[0]
+            m1[2, 0] -= s * ax[1]
+            m1[2, 1] += s * ax[0]
+            for r in range(3):
+                for q in range(3):
+                    cvb[r, q] = (m1[r, 0] * c_turn0[p, 0, q] + m1[r, 1] * c_turn0[p, 1, q]
+                                 + m1[r, 2] * c_turn0[p, 2, q])
+            if k != 0.0:                  # simultaneous inner turn, right of C_turn0
+                ci = np.cos(k * th)
+                si = np.sin(k * th)
+                for r in range(3):
+                    x0 = cvb[r, 0]
+                    x1 = cvb[r, 1]
+                    cvb[r, 0] = x0 * ci + x1 * si
+                    cvb[r, 1] = -x0 * si + x1 * ci
+            wx = w_iv_v[b, j, 0] + ax[0] * rate
+            wy = w_iv_v[b, j, 1] + ax[1] * rate
+            wz = w_iv_v[b, j, 2] + ax[2] * rate
+            fx = f_v[b, j, 0]
+            fy = f_v[b, j, 1]
+            fz = f_v[b, j, 2]
+            w = np.empty(3)
+            for q in range(3):            # C_b_v = C_v_b^T
+                w[q] = cvb[0, q] * wx + cvb[1, q] * wy + cvb[2, q] * wz
+                out[b, 3 + q, j] = cvb[0, q] * fx + cvb[1, q] * fy + cvb[2, q] * fz
+            w[2] += k * rate
+            for q in range(3):
+                out[b, q, j] = w[q]
+            if lever[0] != 0.0 or lever[1] != 0.0 or lever[2] != 0.0:
+                c0 = w[1] * lever[2] - w[2] * lever[1]      # w x r
+                c1 = w[2] * lever[0] - w[0] * lever[2]
+                c2 = w[0] * lever[1] - w[1] * lever[0]
+                out[b, 3, j] += w[1] * c2 - w[2] * c1       # w x (w x r)
+                out[b, 4, j] += w[2] * c0 - w[0] * c2
+                out[b, 5, j] += w[0] * c1 - w[1] * c0
 
 
 def vehicle_truth_state(vehicle, t_ns: ArrayLike) -> TruthState:
@@ -449,4 +789,5 @@ def rot_n_imu(schedule: Schedule, site: Site, t_ns: ArrayLike) -> NDArray:
 
 
 __all__ = ["Truth", "TruthState", "VehicleTruth", "vehicle_truth_state", "truth_increments", "truth_state", "rot_n_imu",
-           "earth_rate_vehicle", "specific_force_vehicle"]
+           "earth_rate_vehicle", "specific_force_vehicle", "CYCLE_CACHE_MAX_SAMPLES",
+           "CycleStamps"]

@@ -284,3 +284,74 @@ def test_lever_arm_chunking_invariance():
     cuts = [0, 2999, 3000, 3001, 4500, 4501, 7500, 12_000]   # chunk edges on turn starts/ends
     parts = np.concatenate([tr.increments(t[a:b + 1])[1] for a, b in zip(cuts[:-1], cuts[1:])])
     np.testing.assert_array_equal(parts, whole)
+
+
+# -- the per-cycle table (Truth.cache_cycle) ---------------------------------------------
+# The table must reproduce the direct computation bit for bit (assert_array_equal): every
+# operation of an increment depends on its interval only through the offset in the cycle
+# (exact integer ns) and the length, so a later cycle repeats the same floating-point
+# operations on the same operands. The lever-arm cases include the rate step at each
+# cycle start (absent at t = 0, where the run starts at rest), the 7 Hz case a sample
+# grid of unequal intervals (142857142 / 142857143 ns) that still closes on the cycle.
+
+@pytest.mark.parametrize("lever, accel_deg_s2, rate_hz", [
+    ((0.0, 0.0, 0.0), None, 100.0), (LEVER_M, None, 100.0), (LEVER_M, 6.0, 50.0),
+    (LEVER_M, None, 7.0)])
+def test_cycle_table_equals_the_direct_computation(lever, accel_deg_s2, rate_hz):
+    sched = yuan16(accel_deg_s2=accel_deg_s2)
+    cached, direct = Truth(sched, SITE, lever), Truth(sched, SITE, lever)
+    assert cached.cache_cycle(rate_hz)
+    n = int(round(sched.cycle_s * rate_hz))                # samples per cycle
+    k_end = 3 * n + n // 3
+    t = sample_times_ns(rate_hz, 0, k_end + 1)
+    cuts = sorted({0, 1, n - 5, n, n + 1, 2 * n - 1, 2 * n + 777, k_end})
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        for got, ref in zip(cached.increments(t[a:b + 1]), direct.increments(t[a:b + 1])):
+            np.testing.assert_array_equal(got, ref)
+    assert cached._tabulated(t[n + 3:2 * n + 9]) is not None        # the table was used
+    # two weeks later, a chunk across a cycle boundary
+    late = sample_times_ns(rate_hz, 1680 * n - 50, 1680 * n + n // 2)
+    for got, ref in zip(cached.increments(late), direct.increments(late)):
+        np.testing.assert_array_equal(got, ref)
+
+
+def test_cycle_table_only_where_the_grid_repeats():
+    # a cycle of 720.0048 s is no whole number of 10 ms samples: no table
+    odd = Truth(yuan16(stop_s=30.0003), SITE)
+    assert not odd.cache_cycle(100.0)
+    assert not Truth(none(), SITE).cache_cycle(100.0)
+    assert not Truth(yuan16(), SITE).cache_cycle(2000.0)    # over CYCLE_CACHE_MAX_SAMPLES
+    # stamps off the table's grid (shifted by 1 ns) are computed directly
+    cached, direct = Truth(yuan16(), SITE, LEVER_M), Truth(yuan16(), SITE, LEVER_M)
+    assert cached.cache_cycle(100.0)
+    t = sample_times_ns(100.0, 80_000, 90_001) + 1
+    assert cached._tabulated(t) is None
+    for got, ref in zip(cached.increments(t), direct.increments(t)):
+        np.testing.assert_array_equal(got, ref)
+
+
+def test_cycle_table_of_simultaneous_two_axis_turns():
+    from rins_kinematics.schedule import builtin
+    from rins_kinematics.two_axis import TwoAxisTruth, truth_for
+
+    sched = builtin("dual-continuous")
+    cached, direct = truth_for(sched, SITE), truth_for(sched, SITE)
+    assert isinstance(cached, TwoAxisTruth) and cached.cache_cycle(100.0)
+    n = int(round(sched.cycle_s * 100.0))
+    t = sample_times_ns(100.0, n - 300, 4 * n + 123)
+    for got, ref in zip(cached.increments(t), direct.increments(t)):
+        np.testing.assert_array_equal(got, ref)
+
+
+def test_cycle_stamps_give_the_schedule_attitude_bit_for_bit():
+    from rins_kinematics.truth import CycleStamps
+
+    sched = yuan16()
+    tab = CycleStamps.build(sched.cycle_ns, 100.0, sched.rot_vehicle_imu)
+    assert tab is not None and len(tab.off_ns) == 72_000
+    t = sample_times_ns(100.0, 0, 3 * 72_000 + 500)        # from t = 0, across cycles
+    np.testing.assert_array_equal(tab.lookup(t), sched.rot_vehicle_imu(t))
+    some = t[::997][::-1].copy()                           # on the grid, not consecutive
+    np.testing.assert_array_equal(tab.lookup(some), sched.rot_vehicle_imu(some))
+    assert tab.lookup(t[:10] + 1) is None                  # off the grid
+    assert CycleStamps.build(yuan16(stop_s=30.0003).cycle_ns, 100.0, sched.rot_vehicle_imu) is None

@@ -116,6 +116,7 @@ TOPICS: dict[str, TopicSpec] = {s.name: s for s in (
     TopicSpec(T.GIMBAL_JOINTS, "sensor_msgs/msg/JointState", SAMPLE_QOS),
     TopicSpec(T.IMU_RAW, "sensor_msgs/msg/Imu", SAMPLE_QOS),
     TopicSpec(T.IMU_TEMPERATURE, "sensor_msgs/msg/Temperature", SAMPLE_QOS),
+    TopicSpec(T.HEIGHT_REFERENCE, "geometry_msgs/msg/PointStamped", SAMPLE_QOS),
     TopicSpec(T.TRUTH_FIX, "sensor_msgs/msg/NavSatFix", SAMPLE_QOS),
     TopicSpec(T.TRUTH_ODOM, "nav_msgs/msg/Odometry", SAMPLE_QOS),
     TopicSpec(T.INS_FIX, "sensor_msgs/msg/NavSatFix", SAMPLE_QOS),

@@ -10,7 +10,10 @@ no middleware in between::
         -> errors against truth at the output stamps (rins_ins.outputs)
 
 Each chunk is vectorised (truth, errors, noise, un-rotation); only the strapdown
-recursion is sequential, and it is compiled. Memory is bounded by the chunk size
+recursion is sequential, and it is compiled. The moored truth and exact encoders' readings
+repeat with the schedule's cycle when the sample grid does: they are computed for one
+cycle (:meth:`Truth.cache_cycle`, :class:`CycleStamps`) and read back, bit for bit, for
+every later one. Memory is bounded by the chunk size
 whatever the duration; results do not depend on the chunk size (every sequential
 state is carried, every noise source has its own generator).
 """
@@ -25,17 +28,18 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from rins_common.jit import njit
 from rins_common.timing import sample_counts, sample_index, sample_times_ns
 from rins_common.units import NS
+from rins_imu_sim.height_reference import HeightReference
 from rins_imu_sim.model import ImuModel
 from rins_ins.navigator import Navigator, NavSolution
 from rins_ins.outputs import TruthSample, nav_errors
 from rins_ins.strapdown import NavState
 from rins_kinematics.schedule import GimbalSample
-from rins_kinematics.truth import VehicleTruth, truth_state, vehicle_truth_state
+from rins_kinematics.truth import CycleStamps, VehicleTruth, truth_state, vehicle_truth_state
 from rins_kinematics.two_axis import truth_for
 from rins_kinematics.vehicle import Vehicle
-from rins_turntable.encoder import EncoderModel
 
 from .scenario import Scenario
 
@@ -48,15 +52,35 @@ KEEP_COLUMNS: tuple[str, ...] = ("lat_error_m", "lon_error_m", "height_error_m",
 DEFAULT_CHUNK = 1 << 17
 
 
-def wire_increments(t_ns: NDArray, dtheta: NDArray, dv: NDArray) -> tuple[NDArray, NDArray]:
+def wire_increments(t_ns: NDArray, dtheta: NDArray, dv: NDArray, in_place: bool = False
+                    ) -> tuple[NDArray, NDArray]:
     """Increments after the trip through ``sensor_msgs/Imu`` (interval means and back).
 
     The IMU node publishes ``dtheta / dt`` and ``dv / dt``; the INS multiplies by the
     ``dt`` of consecutive stamps. Doing the same here keeps batch and graph equal to
-    the last bit, not merely to rounding.
+    the last bit, not merely to rounding. ``t_ns`` (N+1,) int64, ``dtheta`` [rad] and
+    ``dv`` [m/s] (N, 3); with ``in_place`` the two float64 C-contiguous arrays are
+    overwritten and returned (no temporaries), else new arrays are returned.
     """
-    dt = (np.diff(t_ns) / NS)[:, None]
-    return (dtheta / dt) * dt, (dv / dt) * dt
+    t = np.ascontiguousarray(t_ns, dtype=np.int64)
+    if in_place:
+        dth_w, dv_w = dtheta, dv
+    else:
+        dth_w = np.array(dtheta, dtype=float, order="C")
+        dv_w = np.array(dv, dtype=float, order="C")
+    _wire_round_trip(t, dth_w, dv_w)
+    return dth_w, dv_w
+
+
+@njit
+def _wire_round_trip(t_ns: NDArray, dtheta: NDArray, dv: NDArray) -> None:
+    """``x = (x / dt) * dt`` row by row, ``dt = (t[k+1] - t[k]) / NS`` [s], in place: the
+    operations of the IMU node and the INS, in their order (so their rounding)."""
+    for k in range(dtheta.shape[0]):
+        dt = (t_ns[k + 1] - t_ns[k]) / NS
+        for i in range(3):
+            dtheta[k, i] = (dtheta[k, i] / dt) * dt
+            dv[k, i] = (dv[k, i] / dt) * dt
 
 
 @dataclass
@@ -154,13 +178,16 @@ class BatchEngine:
         self.chunk_samples = int(chunk_samples)
         self.rate_hz = scenario.imu.rate_hz
         self.schedule = scenario.turntable.schedule()
-        enc = scenario.turntable.encoder
-        self.encoder = EncoderModel(enc.resolution_arcsec, enc.latency_s)
+        self.encoder = scenario.turntable.encoder_model()
+        # exact encoders report the schedule's attitude, periodic: one cycle, tabulated
+        self._gimbal_table = CycleStamps.build(self.schedule.cycle_ns, self.rate_hz,
+                                               self._read_gimbal) if self.encoder.exact else None
         self.vehicle = Vehicle(scenario.vehicle, scenario.site) if scenario.vehicle.moving \
             else None
         self.imu = ImuModel(scenario.imu)
         if self.vehicle is None:
             self.truth = truth_for(self.schedule, scenario.site, scenario.imu.lever_arm_m)
+            self.truth.cache_cycle(self.rate_hz)    # periodic truth: one cycle, tabulated
             self.nav = Navigator(scenario.site, scenario.ins)
         else:
             self.truth = VehicleTruth(self.schedule, self.vehicle, scenario.imu.lever_arm_m)
@@ -170,9 +197,38 @@ class BatchEngine:
                 height_m=float(v0.height_m[0]), vel_n=v0.vel_n[0], rot_n_b=v0.rot_n_vehicle[0]))
         self.n_samples = sample_index(self.rate_hz, int(round(scenario.duration_s * NS)))
         self.k = 0
+        # the external height reference (ins.height_reference: external), one per sample
+        self.height_reference = HeightReference(scenario.ins.height_reference_noise_m,
+                                                scenario.imu.seed) \
+            if scenario.ins.external_height else None
+
+    def height_reading(self, t_ns: NDArray) -> NDArray | None:
+        """The external height reference's readings at ``t_ns`` (N,) [m], in stamp order
+        (None without ``ins.height_reference: external``)."""
+        if self.height_reference is None:
+            return None
+        h = self.scenario.site.height_m + (0.0 if self.vehicle is None else
+                                           self.vehicle.heave_m(t_ns / NS))
+        return self.height_reference.measure(np.broadcast_to(h, t_ns.shape))
+
+    def alignment_summary(self) -> dict | None:
+        """The summary's ``alignment`` entry (:func:`rins_tools.summary.alignment_block`)
+        once the INS has aligned itself; None with ``ins.alignment: truth``."""
+        result = self.nav.alignment
+        if result is None:
+            return None
+        from .summary import alignment_block
+        t = np.array([result.t_ns], dtype=np.int64)
+        tr = truth_state(self.scenario.site, t) if self.vehicle is None \
+            else vehicle_truth_state(self.vehicle, t)
+        return alignment_block(result, tr.rot_n_vehicle[0], self.gimbal_reading(t)[0])
 
     def gimbal_reading(self, t_ns: NDArray) -> NDArray:
         """``rot_vehicle_imu`` reported by the encoders at ``t_ns``, (N, 4)."""
+        q = None if self._gimbal_table is None else self._gimbal_table.lookup(t_ns)
+        return self._read_gimbal(t_ns) if q is None else q
+
+    def _read_gimbal(self, t_ns: NDArray) -> NDArray:
         return self.encoder.read(self.schedule, t_ns).rot_vehicle_imu
 
     def chunks(self) -> Iterator[Chunk]:
@@ -183,8 +239,8 @@ class BatchEngine:
             t = sample_times_ns(self.rate_hz, k0, k1 + 1)       # N+1 interval boundaries
             dth_true, dv_true = self.truth.increments(t)
             dth_meas, dv_meas, _temp = self.imu.measure(t, dth_true, dv_true)
-            dth, dv = wire_increments(t, dth_meas, dv_meas)
-            sol = self.nav.update(t, dth, dv, self.gimbal_reading)
+            dth, dv = wire_increments(t, dth_meas, dv_meas, in_place=True)
+            sol = self.nav.update(t, dth, dv, self.gimbal_reading, self.height_reading(t[1:]))
             errs = errors_against_truth(sol, self.scenario.site, self.rate_hz, self.vehicle)
             self.k = k1
             yield Chunk(solution=sol, errors=errs, gimbal=self.encoder.read(self.schedule, sol.t_ns),
@@ -228,9 +284,11 @@ def simulate(scenario: Scenario, chunk_samples: int = DEFAULT_CHUNK,
         if len(parts) >= 64:    # fold as we go: the peak stays one copy of the columns
             parts = [NavErrors.concatenate(parts)]
     errors = NavErrors.concatenate(parts)
+    alignment = engine.alignment_summary()
     return BatchResult(scenario=scenario, t_ns=errors.t_ns, errors=errors,
                        imu_samples=engine.n_samples, gimbal_samples=engine.n_samples,
-                       wall_s=time.perf_counter() - wall0, chunks=n_chunks)
+                       wall_s=time.perf_counter() - wall0, chunks=n_chunks,
+                       extra={} if alignment is None else {"alignment": alignment})
 
 
 class ProgressBar:

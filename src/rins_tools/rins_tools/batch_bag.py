@@ -13,12 +13,13 @@ from typing import Any
 
 import numpy as np
 
-from rins_analytic.covariance import CovarianceTracker
 from rins_common import topics as T
 from rins_ins import outputs as O
 from rins_kinematics.schedule import GimbalSample
-from rins_kinematics.truth import truth_state
+from rins_kinematics.truth import truth_state, vehicle_truth_state
+from rins_kinematics.vehicle import Vehicle
 
+from .alignment_seed import scenario_tracker
 from .bag import BagWriter, typestore
 from .batch import Chunk
 from .scenario import Scenario
@@ -93,8 +94,12 @@ class OutputBag:
         self.scenario = scenario
         self.writer = BagWriter(path, compression)
         self.site = scenario.site
+        # the truth the imu_sim node publishes: the static site or the moving vehicle
+        self.vehicle = Vehicle(scenario.vehicle, scenario.site) if scenario.vehicle.moving \
+            else None
         # the INS node's covariance source, built the same way from the same scenario
-        tracker = CovarianceTracker.from_scenario(scenario)
+        # (seeded with a self-alignment's covariance as the emulated INS seeds it)
+        tracker = scenario_tracker(scenario)
         self.covariance = tracker if tracker.enabled else None
         self.writer.write_msg(T.SCENARIO, 0, build_message(
             "std_msgs/msg/String", {"data": scenario.to_yaml()}))
@@ -107,7 +112,11 @@ class OutputBag:
         sol, err, gimbal = chunk.solution, chunk.errors, chunk.gimbal
         w = self.writer
         site = self.site
-        truth = truth_state(site, sol.t_ns)
+        truth = truth_state(site, sol.t_ns) if self.vehicle is None else \
+            vehicle_truth_state(self.vehicle, sol.t_ns)
+        n = len(sol.t_ns)
+        t_lat, t_lon, t_h = (np.broadcast_to(np.asarray(v, dtype=float), (n,))
+                             for v in (truth.lat_rad, truth.lon_rad, truth.height_m))
         enu = O.local_enu_m(sol.lat_rad, sol.lon_rad, sol.height_m, site.lat_rad, site.lon_rad,
                             site.height_m)
         w_nv = O.omega_nv_v(sol.lat_rad, sol.height_m, sol.vel_n, sol.rot_n_vehicle,
@@ -126,7 +135,7 @@ class OutputBag:
             w.write_msg(T.INS_IMU, t, build_message("sensor_msgs/msg/Imu", O.imu_fields(
                 t, sol.rot_n_vehicle[i], sol.omega_iv_v[i], sol.f_v[i])))
             w.write_msg(T.TRUTH_FIX, t, build_message("sensor_msgs/msg/NavSatFix", O.fix_fields(
-                t, truth.lat_rad, truth.lon_rad, truth.height_m)))
+                t, t_lat[i], t_lon[i], t_h[i])))
             w.write_msg(T.GIMBAL_STATE, t, build_message("rins_msgs/msg/GimbalState",
                                                          gimbal_state_fields(gimbal, i)))
 

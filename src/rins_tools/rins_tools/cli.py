@@ -18,8 +18,9 @@ What a ``cmd_<name>(args)`` receives (``argparse.Namespace``):
 * montecarlo: ``args.runs``, ``args.seed`` (int | None), ``args.workers`` (int | None),
   ``args.scheduler``, ``args.out``, ``args.resume``, ``args.json``; sweep: the same plus
   ``args.vary`` (list of str); budget: ``args.target``, ``args.confidence``, ``args.terms``,
-  ``args.out``, ``args.json``; optimize: ``args.steps``, ``args.time_limit``,
-  ``args.sim_duration``, ``args.seed``, ``args.out``, ``args.json``;
+  ``args.out``, ``args.json``; optimize: ``args.steps``, ``args.time_limit`` (str | None),
+  ``args.candidates`` (int | None), ``args.sim_duration``, ``args.seed``, ``args.workers``
+  (int | None), ``args.scheduler``, ``args.out``, ``args.json``;
 * every command: ``args.command``, ``args.extra`` (unknown options; only ``test`` gets any)
   and ``args.options``, the :class:`rins_common.options.RuntimeOptions` that :func:`main`
   read from the environment once (a bad value is exit 2 before the command runs).

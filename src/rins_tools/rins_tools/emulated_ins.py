@@ -12,8 +12,10 @@ process injects :func:`covariance_model` into :class:`rins_ins.node.InsNode`: wh
 latched ``/rins/scenario`` arrives the node calls it, and it builds the analytic model's
 :class:`rins_analytic.covariance.CovarianceTracker` from the scenario's ``site``,
 ``turntable`` and ``imu`` sections (1-sigma keys and noise terms, never the drawn values)
-with the node's ``ins.vertical``. The batch engine builds the same tracker from the same
-scenario (``rins_tools.batch_bag``), so run and batch publish the same covariances.
+with the node's ``ins.vertical``; with ``ins.alignment: gyrocompass`` seeded with the
+alignment filter's covariance (:func:`rins_tools.alignment_seed.alignment_seed`). The batch engine builds the same
+tracker from the same scenario (``rins_tools.batch_bag``), so run and batch publish the
+same covariances.
 """
 from __future__ import annotations
 
@@ -26,8 +28,14 @@ import yaml
 from rins_analytic.covariance import CovarianceTracker
 from rins_common.errors import UserError
 from rins_common.ros_params import run_node
+from rins_common.site import Site
+from rins_imu_sim.config import ImuConfig
 from rins_ins.config import InsConfig
 from rins_ins.node import NODE_NAME, PARAMETERS, InsNode
+from rins_kinematics.vehicle import Vehicle, VehicleConfig
+from rins_turntable.config import TurntableConfig
+
+from .alignment_seed import alignment_seed
 
 
 def covariance_model(scenario_yaml: str, config: InsConfig) -> CovarianceTracker | None:
@@ -58,6 +66,12 @@ def covariance_model(scenario_yaml: str, config: InsConfig) -> CovarianceTracker
         raise UserError(f"the scenario is not a mapping of sections: {type(data).__name__}")
     tracker = CovarianceTracker.from_sections(data.get("site"), data.get("turntable"),
                                               data.get("imu"), config.vertical)
+    if config.gyrocompass:
+        site = Site.from_dict(data.get("site"))
+        vc = VehicleConfig.from_dict(data.get("vehicle"))
+        tracker.seed(alignment_seed(site, TurntableConfig.from_dict(data.get("turntable")),
+                                    config, ImuConfig.from_dict(data.get("imu")).rate_hz,
+                                    Vehicle(vc, site) if vc.moving else None))
     return tracker if tracker.enabled else None
 
 

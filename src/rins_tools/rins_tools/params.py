@@ -9,9 +9,13 @@ node       parameters
 turntable  ``turntable.*`` (prefixed), ``rate_hz`` = ``imu.rate_hz`` (gimbal at the IMU
            stamps)
 imu_sim    the ``imu.*`` keys without their prefix (``rate_hz``, ``gyro.bias_deg_h``, ...),
-           ``site.*``, ``turntable.*`` (the same motion), ``output_rate_hz`` =
-           ``ins.output_rate_hz`` (truth at the INS output stamps)
-ins        the ``ins.*`` keys without their prefix, ``site.*``
+           ``site.*``, ``turntable.*`` (the same motion), ``vehicle.*`` (the vehicle it
+           rides), ``output_rate_hz`` = ``ins.output_rate_hz`` (truth at the INS output
+           stamps), ``height_reference``, ``height_reference_noise_m`` = the ``ins.*``
+           keys (the external height sensor it simulates)
+ins        the ``ins.*`` keys without their prefix, ``site.*``; on a moving vehicle also
+           ``initial.*`` (:func:`initial_parameters`: the vehicle's true state at t = 0,
+           what the batch engine starts its navigator from)
 ========== =============================================================================
 
 Every node also gets ``use_sim_time: true``. The files use the ``/**`` wildcard, so they
@@ -23,7 +27,12 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
+
+from rins_common.rotation import quat_to_rotvec
+from rins_common.site import Site
+from rins_kinematics.vehicle import Vehicle, VehicleConfig
 
 #: Node roles of a run, in start order.
 ROLES: tuple[str, ...] = ("turntable", "imu", "ins")
@@ -38,19 +47,43 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def initial_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
+    """The INS node's ``initial.*`` parameters: the vehicle's true state at t = 0
+    (:meth:`rins_kinematics.vehicle.Vehicle.state`); empty for the static vehicle (the
+    node then starts at the site at rest, as before). The attitude travels as a rotation
+    vector (the round trip costs about 1e-16 rad)."""
+    vehicle = VehicleConfig.from_dict(values.get("vehicle"))
+    if not vehicle.moving:
+        return {}
+    s = Vehicle(vehicle, Site(**values["site"])).state(np.zeros(1, dtype=np.int64))
+    return {"latitude_rad": float(s.lat_rad[0]), "longitude_rad": float(s.lon_rad[0]),
+            "height_m": float(s.height_m[0]), "velocity_enu_m_s": s.vel_n[0].tolist(),
+            "attitude_rotvec_rad": quat_to_rotvec(s.rot_n_vehicle[0]).tolist()}
+
+
+def _height_reference(ins: Mapping[str, Any]) -> dict[str, Any]:
+    """The IMU node's ``height_reference*`` parameters (the external height sensor it
+    simulates), from the ``ins`` keys of the same names (none when absent)."""
+    return {k: ins[k] for k in ("height_reference", "height_reference_noise_m") if k in ins}
+
+
 def node_parameters(values: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     """Nested parameters of each node role from the scenario's validated ``values``
-    (``Scenario.values``: sections ``site``, ``turntable``, ``imu``, ``ins``)."""
+    (``Scenario.values``: sections ``site``, ``vehicle``, ``turntable``, ``imu``, ``ins``)."""
     site = _plain(values["site"])
     turntable = _plain(values["turntable"])
     imu = _plain(values["imu"])
     ins = _plain(values["ins"])
+    vehicle = _plain(values.get("vehicle") or {})
+    initial = initial_parameters(values)
     return {
         "turntable": {"turntable": turntable, "rate_hz": float(imu["rate_hz"]),
                       "use_sim_time": True},
-        "imu": {**imu, "site": site, "turntable": turntable,
-                "output_rate_hz": float(ins["output_rate_hz"]), "use_sim_time": True},
-        "ins": {**ins, "site": site, "use_sim_time": True},
+        "imu": {**imu, "site": site, "turntable": turntable, "vehicle": vehicle,
+                "output_rate_hz": float(ins["output_rate_hz"]), **_height_reference(ins),
+                "use_sim_time": True},
+        "ins": {**ins, "site": site, **({"initial": initial} if initial else {}),
+                "use_sim_time": True},
     }
 
 
@@ -73,4 +106,4 @@ def write_params_files(values: Mapping[str, Any], directory: str | Path,
     return out
 
 
-__all__ = ["ROLES", "node_parameters", "params_yaml", "write_params_files"]
+__all__ = ["ROLES", "initial_parameters", "node_parameters", "params_yaml", "write_params_files"]

@@ -30,8 +30,8 @@ from rins_common.errors import UserError
 from . import bag as B
 
 #: Topics a player publishes from the bag (those present in it).
-REPLAYED: tuple[str, ...] = (T.GIMBAL_STATE, T.GIMBAL_JOINTS, T.IMU_RAW, T.TRUTH_FIX,
-                             T.TRUTH_ODOM, T.IMU_TEMPERATURE)
+REPLAYED: tuple[str, ...] = (T.GIMBAL_STATE, T.GIMBAL_JOINTS, T.HEIGHT_REFERENCE, T.IMU_RAW,
+                             T.TRUTH_FIX, T.TRUTH_ODOM, T.IMU_TEMPERATURE)
 #: Latched topics published once at the start.
 LATCHED: tuple[str, ...] = (T.IMU_ERROR_MODEL,)
 #: Topics the INS needs from a bag.

@@ -4,7 +4,9 @@ A :class:`Series` is one named error history (latitude/longitude error in metres
 its arc-second and radial forms derived from the site). :func:`error_figure` draws any
 set of series as stacked panels of the chosen quantities against a time axis in
 sensible units; :func:`comparison_figure` draws one quantity with optional markers at
-given sample times (the paper's once-per-cycle symbols).
+given sample times (the paper's once-per-cycle symbols). :func:`track_figure` draws a
+vehicle's track (truth and INS, latitude against longitude; an azimuthal view about the
+pole for a polar track) beside its errors.
 
 Example
 -------
@@ -24,7 +26,10 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common import earth
-from rins_common.units import ARCSEC, DAY, HOUR, NMI
+from rins_common.units import ARCSEC, DAY, DEG, HOUR, NMI
+
+#: Tracks reaching beyond this latitude [deg] are drawn about the pole (no lat/lon chart).
+POLAR_VIEW_LAT_DEG = 80.0
 
 #: Quantities a panel can show: key -> axis label.
 QUANTITIES: dict[str, str] = {
@@ -184,5 +189,95 @@ def comparison_figure(series: Sequence[Series], quantity: str, title: str,
     return save_figure(fig, path)
 
 
-__all__ = ["Series", "QUANTITIES", "time_axis", "new_figure", "save_figure", "plot_series",
+@dataclass
+class Track:
+    """A geodetic track: one position history for :func:`track_figure`.
+
+    Attributes
+    ----------
+    label : str
+        Legend text.
+    lat_deg, lon_deg : (N,) ndarray
+        Geodetic latitude and longitude (WGS-84) [deg].
+    style : dict
+        Matplotlib line keyword arguments.
+    """
+
+    label: str
+    lat_deg: NDArray
+    lon_deg: NDArray
+    style: dict[str, Any] = field(default_factory=dict)
+
+
+def track_coordinates(tracks: Sequence[Track]) -> tuple[list[tuple[NDArray, NDArray]],
+                                                        tuple[str, str], float]:
+    """Plane coordinates of every track and the axis labels and aspect ratio.
+
+    A track within :data:`POLAR_VIEW_LAT_DEG` of the equator is drawn as longitude
+    (unwrapped, so a track across the antimeridian stays whole) against latitude, with the
+    aspect ``1 / cos(mean latitude)`` so a degree of either is drawn at its length on the
+    ground; one beyond it about the nearer pole, the polar angle ``90 - |lat|`` [deg] as
+    the radius and the longitude as the azimuth (0 deg down for the north pole), since
+    longitude means nothing there.
+    """
+    lat_all = np.concatenate([np.asarray(t.lat_deg, float) for t in tracks])
+    if np.max(np.abs(lat_all)) > POLAR_VIEW_LAT_DEG:
+        sign = 1.0 if np.mean(lat_all) >= 0.0 else -1.0
+        out = []
+        for t in tracks:
+            r = 90.0 - sign * np.asarray(t.lat_deg, float)
+            lon = np.asarray(t.lon_deg, float) * DEG
+            out.append((r * np.sin(lon), -sign * r * np.cos(lon)))
+        pole = "north" if sign > 0 else "south"
+        return out, (f"x: from the {pole} pole towards lon 90 deg [deg]",
+                     f"y: from the {pole} pole [deg]"), 1.0
+    lon0 = float(np.asarray(tracks[0].lon_deg, float)[0])
+    out = []
+    for t in tracks:
+        lon = np.asarray(t.lon_deg, float)
+        # unwrap about the first track's start: no jump at the antimeridian
+        lon = lon0 + np.degrees(np.unwrap(np.radians(lon - lon0)))
+        out.append((lon, np.asarray(t.lat_deg, float)))
+    aspect = 1.0 / max(np.cos(np.mean(lat_all) * DEG), 1e-3)
+    return out, ("longitude [deg]", "latitude [deg]"), float(aspect)
+
+
+def track_figure(tracks: Sequence[Track], errors: Sequence[Series], title: str,
+                 path: str | Path,
+                 quantities: Sequence[str] = ("lat_m", "lon_m", "radial_m")) -> Path:
+    """The track (every :class:`Track`, start and end marked) beside stacked panels of
+    the errors ``quantities``; written as PNG."""
+    fig = Figure(figsize=(13.0, 2.8 * len(quantities) + 0.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(len(quantities), 2, width_ratios=(1.0, 1.2))
+    ax_t = fig.add_subplot(grid[:, 0])
+    coords, (xlabel, ylabel), aspect = track_coordinates(tracks)
+    for tr, (x, y) in zip(tracks, coords):
+        line, = ax_t.plot(x, y, label=tr.label, **({"lw": 1.2} | tr.style))
+        if len(x):
+            ax_t.plot(x[:1], y[:1], marker="o", ls="none", color=line.get_color(), ms=6)
+            ax_t.plot(x[-1:], y[-1:], marker="s", ls="none", color=line.get_color(), ms=6)
+    if xlabel.startswith("x: from"):           # the polar view: mark the pole
+        ax_t.plot([0.0], [0.0], marker="+", ls="none", color="k", ms=12, label="pole")
+    ax_t.set_aspect(aspect, adjustable="datalim")
+    ax_t.ticklabel_format(useOffset=False)
+    ax_t.set_xlabel(xlabel)
+    ax_t.set_ylabel(ylabel)
+    ax_t.grid(True, alpha=0.3)
+    ax_t.legend(loc="best", fontsize=8, title="o start, [] end", title_fontsize=8)
+    ax_t.set_title(f"track: {title}")
+    t_end = max((float(s.t_s[-1]) for s in errors if len(s.t_s)), default=1.0)
+    div, tlabel = time_axis(t_end)
+    axes = [fig.add_subplot(grid[0, 1])]
+    axes += [fig.add_subplot(grid[i, 1], sharex=axes[0]) for i in range(1, len(quantities))]
+    for ax, q in zip(axes, quantities):
+        plot_series(ax, errors, q, div)
+    axes[0].set_title("errors (INS - truth)")
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel(tlabel)
+    return save_figure(fig, path)
+
+
+__all__ = ["Series", "Track", "POLAR_VIEW_LAT_DEG", "track_coordinates", "track_figure",
+           "QUANTITIES", "time_axis", "new_figure", "save_figure", "plot_series",
            "error_figure", "comparison_figure"]

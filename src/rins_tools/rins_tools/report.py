@@ -8,6 +8,10 @@ Plots (``<out>/``):
 
 * ``position_error.png``: latitude and longitude error in m and in arcsec;
 * ``radial_error.png``: horizontal radial error in nmi;
+* ``track.png`` (vehicle scenarios: ``vehicle.motion`` not ``static``, or, without a
+  scenario, a truth that moves): the track of ``/rins/truth/fix`` and ``/rins/ins/fix``
+  on a latitude/longitude plot (about the pole for a polar track) beside the latitude,
+  longitude and radial errors -- needs both fix topics;
 * ``gimbal.png``: outer and inner gimbal angles [deg] with the step timeline
   (step number; turns shaded) -- needs ``/rins/gimbal/state``;
 * ``imu_rates.png``: the raw IMU angular rates [deg/s] and specific force [m/s^2] of
@@ -112,11 +116,40 @@ def write_report(bag_path: str | Path, out_dir: str | Path) -> list[Path]:
                                         f"position error: {title}", out / "position_error.png"))
         files.append(plots.error_figure([series], ("radial_nmi",), f"radial error: {title}",
                                         out / "radial_error.png"))
+        if _is_vehicle_run(bag, _values):
+            files.append(_track_figure(bag, series, title, out / "track.png"))
         if bag.count(T.GIMBAL_STATE):
             files.append(_gimbal_figure(bag, title, out / "gimbal.png"))
         if bag.count(T.IMU_RAW):
             files.append(_imu_figure(bag, title, out / "imu_rates.png"))
     return files
+
+
+def _fixes_deg(bag: B.Bag, topic: str) -> np.ndarray:
+    """(latitude, longitude) [deg] of at most :data:`MAX_POINTS` fixes of ``topic``, (N, 2)."""
+    rows = [(m.latitude, m.longitude) for _t, m in bag.sampled(topic, MAX_POINTS)]
+    return np.array(rows, dtype=float).reshape(-1, 2)
+
+
+def _is_vehicle_run(bag: B.Bag, values: dict[str, Any]) -> bool:
+    """Whether the bag is of a vehicle scenario with both fix topics (the track plot)."""
+    if not (bag.count(T.TRUTH_FIX) and bag.count(T.INS_FIX)):
+        return False
+    vehicle = values.get("vehicle") if values else None
+    if isinstance(vehicle, dict) and "motion" in vehicle:
+        return vehicle["motion"] != "static"
+    truth = _fixes_deg(bag, T.TRUTH_FIX)       # no scenario stored: does the truth move?
+    return bool(np.any(np.ptp(truth, axis=0) > 1e-5))
+
+
+def _track_figure(bag: B.Bag, errors: Any, title: str, path: Path) -> Path:
+    from . import plots
+
+    truth, ins = _fixes_deg(bag, T.TRUTH_FIX), _fixes_deg(bag, T.INS_FIX)
+    tracks = [plots.Track("truth", truth[:, 0], truth[:, 1], {"color": "k", "lw": 2.0}),
+              plots.Track("INS", ins[:, 0], ins[:, 1], {"color": "tab:red", "lw": 1.0,
+                                                        "ls": "--"})]
+    return plots.track_figure(tracks, [errors], title, path)
 
 
 def _gimbal_figure(bag: B.Bag, title: str, path: Path) -> Path:

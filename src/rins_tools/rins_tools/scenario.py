@@ -153,10 +153,7 @@ def from_dict(name: str, data: Mapping[str, Any]) -> Scenario:
         imu=_imu.ImuConfig.from_dict(values["imu"]),
         ins=_ins.InsConfig.from_dict(values["ins"]),
         values=values)
-    if sc.vehicle.moving and any(x != 0.0 for x in sc.imu.lever_arm_m):
-        raise UserError(f"imu.lever_arm_m: {list(sc.imu.lever_arm_m)} is not allowed with "
-                        f"vehicle.motion: {sc.vehicle.motion}; allowed: [0, 0, 0] (the lever-arm "
-                        "terms of a moving vehicle are not modelled)")
+    sc.vehicle.check_duration(sc.site, sc.duration_s)
     return sc
 
 

@@ -14,6 +14,8 @@ Fields (CONTRACT.md, "Summary JSON")::
     radial_error_m   {final, peak} horizontal radial error [m]
     radial_error_nmi {final, peak} the same in nautical miles
     wall_s, speed_x                wall-clock seconds; simulated seconds per wall second
+    alignment {duration_s, heading_error_arcmin, roll_error_arcsec, pitch_error_arcsec,
+               heading_sigma_arcmin}   only with ins.alignment: gyrocompass (batch)
 
 ``final`` is the value of the last valid record, ``peak``/``peak_abs`` the largest
 (absolute) value over all valid records; a record is valid when its status does not
@@ -32,7 +34,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rins_common.units import NMI, NS
+from rins_common.units import ARCSEC, NMI, NS
+
+#: One arc minute [rad].
+ARCMIN = 60.0 * ARCSEC
 
 #: The keys every summary has (CONTRACT.md), in order.
 CONTRACT_KEYS: tuple[str, ...] = (
@@ -222,6 +227,37 @@ def summarize(errors: ErrorSeries, *, scenario: str, mode: str, duration_s: floa
     return out
 
 
+def alignment_block(result: Any, rot_n_vehicle_true: NDArray, rot_vehicle_imu: NDArray
+                    ) -> dict[str, float | None]:
+    """The summary's ``alignment`` entry of a self-aligned run.
+
+    Parameters
+    ----------
+    result : rins_ins.alignment.AlignmentResult
+        The INS's alignment (its ``t_ns``, block attitude and filter covariance).
+    rot_n_vehicle_true : (4,)
+        True vehicle attitude base_link -> ENU at ``result.t_ns``.
+    rot_vehicle_imu : (4,)
+        Gimbal attitude reported by the encoders there (what the INS un-rotates with).
+
+    Returns
+    -------
+    dict
+        ``duration_s`` (the alignment's length [s]), ``heading_error_arcmin``,
+        ``roll_error_arcsec``, ``pitch_error_arcsec`` (aligned vehicle attitude - truth at
+        the end of the alignment) and ``heading_sigma_arcmin`` (the filter's 1-sigma).
+    """
+    from rins_common.rotation import quat_conj, quat_mul
+    from rins_ins.alignment import attitude_errors
+    rot_n_vehicle = quat_mul(result.rot_n_imu, quat_conj(rot_vehicle_imu))
+    roll, pitch, heading = attitude_errors(rot_n_vehicle, rot_n_vehicle_true)
+    return {"duration_s": result.t_ns / NS,
+            "heading_error_arcmin": _num(heading / ARCMIN),
+            "roll_error_arcsec": _num(roll / ARCSEC),
+            "pitch_error_arcsec": _num(pitch / ARCSEC),
+            "heading_sigma_arcmin": _num(result.sigma_psi_rad[2] / ARCMIN)}
+
+
 def format_summary(s: Mapping[str, Any]) -> str:
     """The summary as a few human lines (what the commands print)."""
     def f(x: Any, spec: str) -> str:
@@ -245,6 +281,13 @@ def format_summary(s: Mapping[str, Any]) -> str:
         f"{f(s['radial_error_m']['peak'], '.3f')} m "
         f"({f(s['radial_error_nmi']['peak'], '.4f')} nmi)",
     ]
+    al = s.get("alignment")
+    if al:
+        lines.append(f"  alignment    {f(al['duration_s'], '.0f')} s: heading error "
+                     f"{f(al['heading_error_arcmin'], '+.3f')}' (filter 1-sigma "
+                     f"{f(al['heading_sigma_arcmin'], '.3f')}'), roll "
+                     f"{f(al['roll_error_arcsec'], '+.2f')}\", pitch "
+                     f"{f(al['pitch_error_arcsec'], '+.2f')}\"")
     if s.get("bag"):
         lines.append(f"  bag: {s['bag']}")
     return "\n".join(lines)
@@ -279,4 +322,4 @@ def check_json_target(target: str | None) -> None:
 
 
 __all__ = ["CONTRACT_KEYS", "MODES", "NavErrorRow", "ErrorSeries", "summarize",
-           "format_summary", "write_json", "check_json_target"]
+           "alignment_block", "format_summary", "write_json", "check_json_target"]

@@ -110,3 +110,49 @@ def test_existing_out_dir_is_refused(tmp_path):
 def test_engine_counts_samples_of_the_duration():
     sc = load_scenario("ideal", ["imu.rate_hz=3"], "10s")
     assert BatchEngine(sc).n_samples == 30
+
+
+def test_cycle_table_leaves_every_number_unchanged(monkeypatch):
+    # navgrade (lever arm, every error term, noise) over 2.5 cycles of yuan16 with and
+    # without Truth's per-cycle table: equal to the bit (the table holds the very same
+    # increments, see test_kinematics_truth), through the IMU model, the wire and the INS
+    from rins_kinematics.truth import Truth
+
+    sc = load_scenario("navgrade", [], "30min")
+    engine = BatchEngine(sc, chunk_samples=50_000)
+    assert engine.truth._table is not None
+    tabled = simulate(sc, engine=engine)
+    monkeypatch.setattr(Truth, "cache_cycle", lambda self, rate_hz: False)
+    direct = simulate(sc, chunk_samples=50_000)
+    for key in tabled.errors.fields:
+        np.testing.assert_array_equal(getattr(tabled.errors, key), getattr(direct.errors, key))
+
+
+def test_wire_round_trip_in_place_is_the_same_arithmetic():
+    rng = np.random.default_rng(4)
+    t = np.cumsum(rng.integers(9_000_000, 11_000_000, 501)).astype(np.int64)
+    dth, dv = rng.standard_normal((500, 3)) * 1e-4, rng.standard_normal((500, 3)) * 0.1
+    dt = (np.diff(t) / NS)[:, None]
+    ref_th, ref_v = (dth / dt) * dt, (dv / dt) * dt         # what the node and the INS do
+    a, b = wire_increments(t, dth, dv)
+    assert a is not dth and b is not dv
+    np.testing.assert_array_equal(a, ref_th)
+    np.testing.assert_array_equal(b, ref_v)
+    c, d = wire_increments(t, dth, dv, in_place=True)
+    assert c is dth and d is dv
+    np.testing.assert_array_equal(c, ref_th)
+    np.testing.assert_array_equal(d, ref_v)
+
+
+def test_gimbal_readings_from_the_cycle_table_are_the_encoders():
+    from rins_common.timing import sample_times_ns
+
+    t = sample_times_ns(100.0, 71_000, 150_001)
+    exact = BatchEngine(load_scenario("navgrade", [], "1h"))
+    assert exact._gimbal_table is not None
+    np.testing.assert_array_equal(exact.gimbal_reading(t),
+                                  exact.encoder.read(exact.schedule, t).rot_vehicle_imu)
+    # quantizing encoders are read every time
+    coarse = BatchEngine(load_scenario("navgrade", ["turntable.encoder.resolution_arcsec=20"],
+                                       "1h"))
+    assert coarse._gimbal_table is None

@@ -47,7 +47,8 @@ def test_bad_confidence_and_term(tmp_path):
         budget.cmd_budget(_args("--target", "1nmi", "--confidence", "high"))
     with pytest.raises(UserError, match=r"--terms: 'gyro.bias.w' is not a term of this "
                                          r"scenario's error set; allowed: gyro.bias.x"):
-        budget.cmd_budget(_args("--scenario", "navgrade", "--duration", "10min", "--target",
+        budget.cmd_budget(_args("--scenario", "navgrade", "--set", "ins.alignment=truth",
+                                "--duration", "10min", "--target",
                                 "1nmi", "--terms", "gyro.bias.w", "--out",
                                 str(tmp_path / "o")))
 
@@ -68,7 +69,9 @@ def test_parse_distance():
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("budget") / "out"
     js = out.parent / "budget.json"
-    rc = budget.cmd_budget(_args("--scenario", "navgrade", "--duration", DURATION, "--target",
+    # the budget is of the navigation from the truth: navgrade's self-alignment off
+    rc = budget.cmd_budget(_args("--scenario", "navgrade", "--set", "ins.alignment=truth",
+                                 "--duration", DURATION, "--target",
                                  f"{TARGET_M:g}m", "--confidence", str(P), "--out", str(out),
                                  "--json", str(js)))
     assert rc == 0

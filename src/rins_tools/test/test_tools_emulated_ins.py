@@ -10,6 +10,7 @@ from rins_analytic.covariance import CovarianceTracker
 from rins_common.errors import UserError
 from rins_common.units import NS
 from rins_ins.config import InsConfig
+from rins_tools.alignment_seed import scenario_tracker
 from rins_tools.emulated_ins import covariance_model
 from rins_tools.scenario import load_scenario
 
@@ -20,7 +21,7 @@ def test_the_model_is_the_batch_engines_tracker():
     sc = load_scenario("navgrade", [], "10min")
     source = covariance_model(sc.to_yaml(), sc.ins)
     assert isinstance(source, CovarianceTracker)
-    ref = CovarianceTracker.from_scenario(sc)
+    ref = scenario_tracker(sc)      # the batch engine's bag (seeded: navgrade aligns itself)
     for t_ns in (NS, 60 * NS + NS // 3, 600 * NS):
         cov, ctype = source(t_ns)
         assert_array_equal(cov, ref.position_covariance_enu(t_ns))

@@ -39,7 +39,8 @@ def test_outputs_and_contract_json(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, expect", [
     (("--sequences", "yuan17"), "--sequences: 'yuan17' is not a known sequence; allowed: yuan16"),
-    (("--terms", "gyro.bias.q"), "term 'gyro.bias.q' is not known; allowed: gyro.bias.x"),
+    (("--terms", "gyro.bias.q"), "--terms: term 'gyro.bias.q' is not known; allowed: "
+                                 "gyro.bias.x"),
     (("--set", "imu.gyro.bias_deg_h=[1,0,0]"), "--set: 'imu.gyro.bias_deg_h' is not allowed"),
     (("--duration", "5parsecs"), "--duration"),
 ])

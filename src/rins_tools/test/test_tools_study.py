@@ -28,7 +28,7 @@ from rins_tools.study.task import covariance_task, run_task, sample_at, scenario
 
 #: A small, fast study: every error term and noise of navgrade, 10 min at 10 Hz.
 SCENARIO = "navgrade"
-SETS = ["imu.rate_hz=10"]
+SETS = ["imu.rate_hz=10", "ins.alignment=truth"]    # 10 min: no room for navgrade's alignment
 DURATION = "600"
 CONTRACT_KEYS = ("scenario", "mode", "runs", "runs_failed", "duration_s", "seed",
                  "checkpoints_s", "radial_error_m", "north_error_sigma_m", "east_error_sigma_m",

@@ -33,13 +33,22 @@ def test_geodetic_mechanization_fails_across_the_pole():
     """The reason for ins.mechanization: wander: the geodetic kernel loses the position
     at the pole (polar-transit reaches it after 4.0 h)."""
     res = simulate(load_scenario("polar-transit", ["ins.mechanization=geodetic",
+                                                   "ins.height_reference=site",
                                                    "vehicle.sea_state=none"], "4.5h"))
     assert float(np.max(res.errors.radial_error_m)) > 1e3
 
 
-def test_lever_arm_on_a_moving_vehicle_is_bad_input():
-    with pytest.raises(UserError, match=r"imu\.lever_arm_m.*vehicle\.motion"):
-        load_scenario("ship-moored", ["imu.lever_arm_m=[0.1,0,0]"])
+def test_lever_arm_on_a_moving_vehicle_is_modelled():
+    """imu.lever_arm_m is accepted on a moving vehicle and reaches the engine's truth
+    (VehicleTruth models it; the exact terms are tested against quadrature in
+    rins_kinematics): the increments change by the centripetal and tangential terms."""
+    from rins_common.timing import sample_times_ns
+    from rins_tools.batch import BatchEngine
+
+    t = sample_times_ns(100.0, 2990, 3100)                 # a turn start at 30 s
+    dv = [BatchEngine(load_scenario("ship-moored", sets, "60s")).truth.increments(t)[1]
+          for sets in ([], ["imu.lever_arm_m=[0.1,0,0]"])]
+    assert 1e-7 < float(np.max(np.abs(dv[1] - dv[0]))) < 1e-1
 
 
 def test_ship_scenarios_resolve_and_roundtrip_their_yaml():
@@ -52,3 +61,19 @@ def test_ship_scenarios_resolve_and_roundtrip_their_yaml():
                                  if k != "name"})
         assert again.vehicle.motion == sc.vehicle.motion
         np.testing.assert_array_equal(again.vehicle.amplitude, sc.vehicle.amplitude)
+
+
+def test_route_rhumb_and_random_sea_scenarios_run_and_bad_ones_exit_2(tmp_path):
+    """The new vehicle.* keys through the scenario loader: a route (the installed example),
+    a rhumb line and a random sea run; a bad route file and a rhumb line into the pole
+    are bad input naming the key."""
+    for sets in (["vehicle.route_file=route-patrol.yaml"], ["vehicle.track=rhumb"],
+                 ["vehicle.random_sea=true", "vehicle.sea_seed=5"]):
+        res = simulate(load_scenario("ship-transit", sets, "30s"))
+        assert np.all(np.isfinite(res.errors.radial_error_m))
+    bad = tmp_path / "r.yaml"
+    bad.write_text("waypoints: [[36.1, 127.1]]\nturn_radius_m: 5\n")
+    with pytest.raises(UserError, match=r"turn_radius_m: 5 .*allowed: >= 29\.7"):
+        load_scenario("ship-transit", [f"vehicle.route_file={bad}"])
+    with pytest.raises(UserError, match=r"vehicle\.track: rhumb"):
+        load_scenario("polar-transit", ["vehicle.track=rhumb"], "2h")

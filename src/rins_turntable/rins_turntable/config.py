@@ -15,7 +15,25 @@ from rins_common.config import Key, Section, parse
 from rins_common.errors import UserError
 from rins_kinematics import schedule as _schedule
 
-from .encoder import EncoderModel
+from .encoder import EncoderModel, JointErrors
+
+
+def _joint_section(name: str, what: str) -> Section:
+    """Keys of one joint's encoder angle errors (:class:`rins_turntable.encoder.JointErrors`)."""
+    return Section(name, (
+        Key("scale_ppm", 0.0, "scale error of the reported joint angle [ppm]", lo=-1e5, hi=1e5),
+        Key("harmonic1_arcsec", 0.0, "once-per-revolution angle error amplitude [arcsec]",
+            lo=0.0, hi=3600.0),
+        Key("harmonic1_phase_deg", 0.0, "phase of the once-per-revolution error [deg]",
+            lo=-360.0, hi=360.0),
+        Key("harmonic2_arcsec", 0.0, "twice-per-revolution angle error amplitude [arcsec]",
+            lo=0.0, hi=3600.0),
+        Key("harmonic2_phase_deg", 0.0, "phase of the twice-per-revolution error [deg]",
+            lo=-360.0, hi=360.0),
+        Key("noise_arcsec", 0.0, "white reading noise, 1-sigma [arcsec]", lo=0.0, hi=3600.0),
+    ), doc=f"Angle errors of the {what} encoder: a_read = a + s a + A1 sin(a + p1) "
+           "+ A2 sin(2 a + p2) + noise.")
+
 
 SECTION = Section("turntable", (
     Key("sequence", "yuan16", "indexing sequence: a built-in (" + ", ".join(_schedule.BUILTIN)
@@ -38,6 +56,10 @@ SECTION = Section("turntable", (
             lo=0.0, hi=3600.0),
         Key("latency_s", 0.0, "encoder reading latency [s]: reported angle is the true angle "
             "this long ago", lo=0.0, hi=1.0),
+        Key("seed", 0, "seed of the encoders' white reading noise (a pure function of the "
+            "stamp, the joint and this seed)", kind="int", lo=0, hi=2**31 - 1),
+        _joint_section("outer", "outer joint (about base_link x)"),
+        _joint_section("inner", "inner joint (about the outer frame's z)"),
     ), doc="Encoder model: reported angles vs true angles (reported = true by default)."),
 ), doc="The dual-axis gimbal and its indexing sequence.")
 
@@ -51,6 +73,15 @@ class EncoderConfig:
 
     resolution_arcsec: float = 0.0
     latency_s: float = 0.0
+    seed: int = 0
+    outer: JointErrors = field(default_factory=JointErrors)
+    inner: JointErrors = field(default_factory=JointErrors)
+
+    @classmethod
+    def from_values(cls, v: Mapping[str, Any]) -> EncoderConfig:
+        """From the parsed ``turntable.encoder`` mapping (joint sub-sections as mappings)."""
+        v = dict(v)
+        return cls(outer=JointErrors(**v.pop("outer")), inner=JointErrors(**v.pop("inner")), **v)
 
 
 @dataclass(frozen=True)
@@ -81,7 +112,7 @@ class TurntableConfig:
             for a schedule file, the file and the step field.
         """
         v = parse(SECTION, data, prefix)
-        enc = EncoderConfig(**v.pop("encoder"))
+        enc = EncoderConfig.from_values(v.pop("encoder"))
         cfg = cls(encoder=enc, **v)
         if cfg.is_file():
             for k in _BUILTIN_ONLY:
@@ -108,7 +139,8 @@ class TurntableConfig:
 
     def encoder_model(self) -> EncoderModel:
         """The encoder model of ``turntable.encoder.*`` (exact by default)."""
-        return EncoderModel(self.encoder.resolution_arcsec, self.encoder.latency_s)
+        e = self.encoder
+        return EncoderModel(e.resolution_arcsec, e.latency_s, e.outer, e.inner, e.seed)
 
     def publish_rate(self, imu_rate_hz: float) -> float:
         """Gimbal publication rate [Hz]: ``publish_rate_hz``, or the IMU rate when it is 0."""

@@ -3,8 +3,8 @@
 Parameters (read-only, declared with descriptors and ranges from
 :data:`rins_turntable.config.SECTION`): ``turntable.sequence``, ``turntable.rate_deg_s``,
 ``turntable.stop_s``, ``turntable.accel_deg_s2``, ``turntable.publish_rate_hz``,
-``turntable.tf_rate_hz``, ``turntable.encoder.resolution_arcsec``,
-``turntable.encoder.latency_s``, and ``rate_hz``
+``turntable.tf_rate_hz``, ``turntable.encoder.*`` (resolution, latency, seed and each
+joint's ``outer.*`` / ``inner.*`` angle errors), and ``rate_hz``
 (the IMU rate, passed by the orchestrator; the publication rate unless
 ``turntable.publish_rate_hz`` > 0). A bad value: one error line, exit status 2.
 

@@ -11,7 +11,12 @@ from rins_common.errors import UserError
 from rins_common.rotation import quat_conj, quat_mul, quat_to_rotvec
 from rins_common.units import ARCSEC, DEG, NS
 from rins_kinematics.schedule import yuan16
-from rins_turntable.encoder import EncoderModel, gimbal_kinematics
+from rins_turntable.encoder import (
+    EncoderModel,
+    JointErrors,
+    attitude_error_vehicle,
+    gimbal_kinematics,
+)
 
 FIELDS = [f.name for f in dataclasses.fields(yuan16().state(0))]
 
@@ -96,5 +101,79 @@ def test_gimbal_kinematics_matches_schedule(sched, times):
     ({"latency_s": float("inf")}, "turntable.encoder.latency_s"),
 ])
 def test_bad_parameters(kw, key):
+    with pytest.raises(UserError, match=key.replace(".", r"\.")):
+        EncoderModel(**kw)
+
+
+# --- angle errors of the encoders (issue 14) --------------------------------------------
+
+ERRS = dict(outer=JointErrors(scale_ppm=40.0, harmonic1_arcsec=6.0, harmonic1_phase_deg=30.0,
+                              harmonic2_arcsec=2.0, harmonic2_phase_deg=-70.0),
+            inner=JointErrors(scale_ppm=-25.0, harmonic1_arcsec=3.0, harmonic2_arcsec=5.0,
+                              harmonic2_phase_deg=15.0))
+
+
+def test_angle_errors_and_rates_are_consistent(sched, times):
+    enc = EncoderModel(**ERRS)
+    assert not enc.exact
+    got, true = enc.read(sched, times), sched.state(times)
+    err = got.angles_rad - true.angles_rad
+    # bounded by |s| * |a| + A1 + A2 of each joint
+    for col, j in ((0, ERRS["outer"]), (1, ERRS["inner"])):
+        bound = (abs(j.scale_ppm) * 1e-6 * np.abs(true.angles_rad[:, col])
+                 + (j.harmonic1_arcsec + j.harmonic2_arcsec) * ARCSEC)
+        assert np.all(np.abs(err[:, col]) <= bound * (1 + 1e-12) + 1e-18)
+    # the reported rate is the time derivative of the reported angle: central differences
+    # 100 us apart inside constant-rate turns (both ends in the same turn). Truncation:
+    # rate^3 h^2 (A1 + 4 A2) / 6 < 1e-15; rounding: 1e-15 * |a| / h < 1e-10 rad/s.
+    flat = yuan16()
+    h = 100_000
+    t = times[times > h]
+    lo, hi = flat.state(t - h), flat.state(t + h)
+    t = t[(lo.phase == 1) & (hi.phase == 1) & (lo.step == hi.step)]
+    assert len(t) > 1000
+    d = (enc.read(flat, t + h).angles_rad - enc.read(flat, t - h).angles_rad) / (2 * h / NS)
+    assert_allclose(enc.read(flat, t).rates_rad_s, d, rtol=0, atol=1e-9)
+    # attitude and omega follow the reported angles and rates
+    q, omega = gimbal_kinematics(got.angles_rad, got.rates_rad_s)
+    assert_array_equal(got.rot_vehicle_imu, q)
+    assert_array_equal(got.omega_vi_i, omega)
+
+
+def test_white_noise_is_a_function_of_the_stamp(sched):
+    sigma = 2.0
+    enc = EncoderModel(outer=JointErrors(noise_arcsec=sigma), inner=JointErrors(noise_arcsec=sigma),
+                       seed=11)
+    t = np.arange(0, 200_000, dtype=np.int64) * 10_000_000
+    noise = (enc.read(sched, t).angles_rad - sched.state(t).angles_rad) / ARCSEC
+    # 2e5 draws: the sample std has a relative sampling error of 1/sqrt(2N) = 0.16 %
+    assert_allclose(np.std(noise, axis=0), sigma, rtol=0.01)
+    assert_allclose(np.mean(noise, axis=0), 0.0, atol=5 * sigma / np.sqrt(len(t)))
+    assert abs(np.corrcoef(noise[:, 0], noise[:, 1])[0, 1]) < 0.01   # joints independent
+    assert abs(np.corrcoef(noise[1:, 0], noise[:-1, 0])[0, 1]) < 0.01  # white
+    # chunking does not matter; another seed gives another draw
+    part = enc.read(sched, t[1000:1003]).angles_rad
+    assert_array_equal(part, enc.read(sched, t[:2000]).angles_rad[1000:1003])
+    other = EncoderModel(outer=JointErrors(noise_arcsec=sigma), seed=12).read(sched, t[:100])
+    assert not np.allclose(other.angles_rad[:, 0], enc.read(sched, t[:100]).angles_rad[:, 0])
+
+
+def test_attitude_error_vehicle_is_the_first_order_rotation(sched, times):
+    enc = EncoderModel(**ERRS)
+    got, true = enc.read(sched, times), sched.state(times)
+    exact = quat_to_rotvec(quat_mul(got.rot_vehicle_imu, quat_conj(true.rot_vehicle_imu)))
+    lin = attitude_error_vehicle(true.angles_rad, got.angles_rad - true.angles_rad)
+    # the neglected terms are of second order: at most |da|^2 (|da| up to 1.3e-4 rad)
+    da = np.max(np.abs(got.angles_rad - true.angles_rad))
+    assert_allclose(lin, exact, rtol=0, atol=da**2)
+    assert np.max(np.abs(lin)) > 1e-5   # the test is not vacuous
+
+
+@pytest.mark.parametrize("kw,key", [
+    ({"outer": JointErrors(noise_arcsec=-1.0)}, "turntable.encoder.outer.noise_arcsec"),
+    ({"inner": JointErrors(scale_ppm=float("nan"))}, "turntable.encoder.inner.scale_ppm"),
+    ({"seed": -3}, "turntable.encoder.seed"),
+])
+def test_bad_joint_errors(kw, key):
     with pytest.raises(UserError, match=key.replace(".", r"\.")):
         EncoderModel(**kw)

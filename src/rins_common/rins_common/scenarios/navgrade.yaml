@@ -2,6 +2,7 @@ description: "realistic navigation-grade RLG/accelerometer set, every error term
 duration_s: 86400
 site: {latitude_deg: 36.0, longitude_deg: 127.0, height_m: 0.0}
 turntable: {sequence: yuan16}
+ins: {alignment: gyrocompass, alignment_s: 600}   # aligns itself for 10 min, the gimbal turning (docs/navigation.md, Self-alignment)
 imu:
   # A marine navigation-grade RLG/pendulous-accelerometer IMU of the class the paper's
   # RINS is built on (values and their justification: docs/imu.md, "navgrade").

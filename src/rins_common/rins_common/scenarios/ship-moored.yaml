@@ -3,7 +3,7 @@ duration_s: 86400
 site: {latitude_deg: 36.0, longitude_deg: 127.0, height_m: 0.0}
 vehicle: {motion: moored, heading_deg: 90.0, sea_state: moderate}
 turntable: {sequence: yuan16}
-ins: {mechanization: wander}
+ins: {mechanization: wander, alignment: gyrocompass, alignment_s: 600}   # 10 min at the mooring (docs/navigation.md, Self-alignment)
 imu:
   # A marine navigation-grade RLG/pendulous-accelerometer IMU of the class the paper's
   # RINS is built on (values and their justification: docs/imu.md, "navgrade").

@@ -3,7 +3,7 @@ duration_s: 86400
 site: {latitude_deg: 36.0, longitude_deg: 127.0, height_m: 0.0}
 vehicle: {motion: transit, heading_deg: 45.0, speed_kn: 15.0, sea_state: moderate}
 turntable: {sequence: yuan16}
-ins: {mechanization: wander}
+ins: {mechanization: wander, alignment: truth}   # under way from t = 0: no pier phase to align at, and a moving-base alignment needs a velocity reference (docs/navigation.md, Self-alignment)
 imu:
   # A marine navigation-grade RLG/pendulous-accelerometer IMU of the class the paper's
   # RINS is built on (values and their justification: docs/imu.md, "navgrade").

@@ -5,10 +5,12 @@ For a scenario it evaluates
 * **M&S**: the navigation equations simulated (the batch engine,
   :func:`rins_tools.batch.simulate`, the same cores as the node graph);
 * **linear model**: the linear error model of eqs. (1)-(2) driven by every
-  deterministic IMU error term (:func:`rins_analytic.runner.run_linear_model`);
+  deterministic IMU error term (:func:`rins_analytic.runner.run_linear_model`; on a
+  moving vehicle with the moving-base terms, :mod:`rins_analytic.moving`);
 * **closed form** ("Equation"): the paper's superposed responses (eqs. 16-46,
   :mod:`rins_analytic.closed_form`), evaluated once per 720 s cycle as the paper plots,
-  in full and with the paper's truncation (eq. 27 for Fig. 2, eq. 43 for Fig. 3),
+  in full and with the paper's truncation (eq. 27 for Fig. 2, eq. 43 for Fig. 3);
+  static vehicle only (a moving one gets a note instead),
 
 and writes to ``--out`` (default ``bags/analysis-<scenario>-<UTC time>/``):
 
@@ -94,6 +96,11 @@ def closed_form_curves(scenario, t_cycle_s: NDArray, dense_step_s: float = 60.0)
     from rins_analytic import closed_form as cf
     from rins_analytic.inputs import deterministic_config
 
+    vehicle = getattr(scenario, "vehicle", None)
+    if vehicle is not None and vehicle.moving:
+        return None, None, None, None, (f"closed form not applicable: vehicle.motion "
+                                        f"{vehicle.motion} (the paper's closed form is for the "
+                                        "static vehicle, level and heading east)")
     imu = deterministic_config(scenario.imu)
     terms = cf.GyroTerms.from_imu(imu)
     site = scenario.site
@@ -171,7 +178,7 @@ def sigma_curve(scenario, step_s: float = 60.0) -> tuple[Curve | None, str]:
     (None when the scenario has no stochastic term)."""
     from rins_analytic.covariance import CovarianceTracker
 
-    tracker = CovarianceTracker.from_scenario(scenario)
+    tracker = CovarianceTracker.from_scenario(scenario, moving_base=True)
     if not tracker.enabled:
         return None, ""
     t0 = time.perf_counter()
@@ -201,6 +208,11 @@ def table_rows(a: Analysis) -> list[tuple[str, str]]:
         ("duration", f"{sc.duration_s:g} s ({sc.duration_s / 3600:.2f} h), "
          f"IMU {sc.imu.rate_hz:g} Hz, sequence {sc.turntable.sequence}")]
     rows += _linear_rows(a.linear)
+    alignment = getattr(sc.ins, "alignment", "truth")
+    if alignment != "truth":
+        rows.append(("linear model note", f"ins.alignment {alignment}: the linear model starts "
+                     "from the true state plus the ins.initial_* errors, not from the "
+                     "alignment's residual (--set ins.alignment=truth to compare with M&S)"))
     ref_peak = abs(_peak(a.linear.t_s, a.linear.north_m)[0])
     if a.ms is not None:
         ref_peak = abs(_peak(a.ms.t_s, a.ms.north_m)[0])

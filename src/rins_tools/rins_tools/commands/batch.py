@@ -51,7 +51,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
         bar.close()
         if writer is not None:
             writer.close()
-    extra = {"complete": True}
+    extra = {"complete": True, **result.extra}
     if out is not None:
         extra["bag"] = str(out)
     s = _summary.summarize(

@@ -260,6 +260,12 @@ def cmd_schemes(args: argparse.Namespace) -> int:
     if args.json and not Path(args.json).resolve().parent.is_dir():
         raise UserError(f"--json: the directory of {args.json!r} does not exist")
     terms = None if args.terms is None else [n.strip() for n in args.terms.split(",")]
+    if terms is not None:
+        from rins_analytic.schemes import select_terms
+        try:
+            select_terms(terms)
+        except UserError as exc:
+            raise UserError(f"--terms: {exc}") from None
     table = compute(parse_sequences(args.sequences), duration, list(args.overrides), terms,
                     min(sim, duration))
     print(markdown(table), end="")

@@ -1,0 +1,122 @@
+"""Gyrocompass self-alignment (ins.alignment: gyrocompass) against the textbook and the
+truth, through the batch engine (rins_ins.alignment is the core both paths share)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from rins_common.earth import OMEGA_IE
+from rins_common.rotation import quat_mul
+from rins_common.units import ARCSEC, DEG_H, NS
+from rins_ins.alignment import Aligner, predicted_covariance
+from rins_ins.config import InsConfig
+from rins_tools.batch import BatchEngine, simulate
+from rins_tools.scenario import load_scenario
+
+ARCMIN = 60.0 * ARCSEC
+#: A fast stand: 20 Hz, 5 min alignment, one output after it.
+FAST = ("imu.rate_hz=20", "ins.alignment=gyrocompass", "ins.alignment_s=300",
+        "duration_s=302")
+
+
+def _align(name: str, sets: tuple[str, ...], chunk: int = 1 << 17) -> BatchEngine:
+    eng = BatchEngine(load_scenario(name, list(sets)), chunk)
+    for _ in eng.chunks():
+        if eng.nav.alignment is not None:
+            break
+    return eng
+
+
+def test_east_gyro_bias_gives_the_textbook_heading_error():
+    """Noise-free stand, gimbal held (attitude A: x = East), only an east gyro bias: the
+    heading error is eps_E / (W cos L) (rins_ins.alignment, F4).
+
+    Tolerance 1e-3 (measured: 2e-7): the filter could give part of the east drift to its
+    bias state (at most the share of its prior, (0.003 deg/h = 0.85 arcmin / the 2 deg
+    heading prior)^2 = 5e-5), the coarse heading error decays to (sigma_post /
+    sigma_prior)^2 ~ 1e-5 of itself, and psi_N (the W sin L psi_N term) is held at zero by
+    the velocity measurement. The sign: psi_U = +eps_E / (W cos L) is a rotation about Up,
+    the yaw difference NavError reports.
+    """
+    eps = 0.01
+    eng = _align("paper-fig2-fixed", FAST + (f"imu.gyro.bias_deg_h=[{eps}, 0, 0]",))
+    al = eng.alignment_summary()
+    lat = eng.scenario.site.lat_rad
+    expect = eps * DEG_H / (OMEGA_IE * np.cos(lat)) / ARCMIN
+    assert al["duration_s"] == pytest.approx(300.0)
+    assert al["heading_error_arcmin"] == pytest.approx(expect, rel=1e-3)
+    # no accelerometer error: the tilt is exact to the filter's resolution
+    assert abs(al["roll_error_arcsec"]) < 0.05 and abs(al["pitch_error_arcsec"]) < 0.05
+
+
+def test_ideal_sensors_align_to_the_numerical_floor_and_navigate_from_the_end():
+    """No sensor error, yuan16 running: the aligned attitude is the truth to 0.05 arcsec
+    (the 20 Hz strapdown's own floor through the turns: 9e-3 arcsec of heading here,
+    1e-3 at 100 Hz), the first output is the first stamp after the alignment, and the
+    summary has the alignment."""
+    sc = load_scenario("ideal", list(FAST))
+    r = simulate(sc)
+    al = r.extra["alignment"]
+    assert abs(al["heading_error_arcmin"]) * 60.0 < 0.05
+    assert abs(al["roll_error_arcsec"]) < 0.05 and abs(al["pitch_error_arcsec"]) < 0.05
+    assert r.t_ns[0] == 301 * NS and len(r.t_ns) == 2
+    assert r.errors.radial_error_m[-1] < 1e-3
+
+
+def test_alignment_is_chunk_invariant():
+    a = _align("navgrade", FAST, chunk=1 << 17).nav.alignment
+    b = _align("navgrade", FAST, chunk=997).nav.alignment
+    assert a.t_ns == b.t_ns
+    np.testing.assert_array_equal(a.rot_n_imu, b.rot_n_imu)
+    np.testing.assert_array_equal(a.cov, b.cov)
+
+
+def test_predicted_covariance_is_the_filters():
+    """The covariance recursion alone, on the schedule's attitudes, gives the filter's
+    1-sigma (what seeds the emulated INS's covariance): the running filter uses the
+    strapdown's attitudes (the truth to arcseconds), so they agree to 1 %."""
+    eng = _align("navgrade", FAST)
+    sc = eng.scenario
+    sched = sc.turntable.schedule()
+    q_nv = np.asarray(sc.site.rot_n_vehicle, dtype=float)
+    P = predicted_covariance(sc.site, sc.ins, lambda t: quat_mul(q_nv, sched.rot_vehicle_imu(t)),
+                             sc.imu.rate_hz)
+    np.testing.assert_allclose(np.sqrt(np.diag(P)[:3]), eng.nav.alignment.sigma_psi_rad,
+                               rtol=0.01)
+
+
+def test_aligner_refuses_the_pole():
+    from rins_common.errors import UserError
+    from rins_common.site import Site
+    with pytest.raises(UserError, match="ins.alignment"):
+        Aligner(Site(latitude_deg=89.0), InsConfig(alignment="gyrocompass"))
+
+
+@pytest.mark.parametrize("item", ["ins.alignment=compass", "ins.alignment_s=-1",
+                                  "ins.alignment_s=5", "ins.alignment_velocity_sigma_m_s=0"])
+def test_bad_alignment_keys_exit_2(item):
+    proc = subprocess.run(
+        [sys.executable, "-m", "rins_tools.cli", "batch", "--duration", "10s",
+         "--set", item], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert item.split("=")[0] in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_covariance_tracker_is_seeded_with_the_filters_covariance():
+    """The fix covariance of a self-aligned INS starts from the alignment filter's attitude
+    and velocity covariance (phi = -psi): the state covariance at the first step holds it,
+    and an hour later the position covariance exceeds the truth-aligned one."""
+    from rins_analytic.covariance import CovarianceTracker
+    from rins_tools.alignment_seed import alignment_seed
+    sc = load_scenario("navgrade", ["imu.rate_hz=20", "ins.alignment_s=300"])
+    P0 = alignment_seed(sc.site, sc.turntable, sc.ins, sc.imu.rate_hz)
+    assert np.all(np.linalg.eigvalsh(P0) > -1e-30)
+    seeded, plain = CovarianceTracker.from_scenario(sc), CovarianceTracker.from_scenario(sc)
+    seeded.seed(P0)
+    dP = seeded.state_covariance(0) - plain.state_covariance(0)
+    np.testing.assert_allclose(dP[:5, :5], P0[:5, :5], rtol=1e-12, atol=1e-30)
+    t = 3600 * NS
+    assert np.trace(seeded.position_covariance_enu(t)) > np.trace(plain.position_covariance_enu(t))
