@@ -131,15 +131,9 @@ def _integrand(v, sched, t_s, comp):
     return (w_b if comp < 3 else f_b)[comp % 3]
 
 
-@pytest.mark.parametrize("name", list(CASES))
-@pytest.mark.parametrize("rate_hz,k0", [(100.0, 1495), (100.0, 3000), (10.0, 148), (1.0, 45)])
-def test_increments_match_adaptive_quadrature(name, rate_hz, k0):
-    """The issue's tolerances, 1e-12 rad and 1e-10 m/s, on samples in a stop, across a
-    turn start (15 s), inside a turn and at 1 Hz (several panels), against ``quad``
-    split at the piece boundaries."""
-    sched = yuan16(accel_deg_s2=6.0) if k0 == 3000 else yuan16()
-    v = _vehicle(name)
-    t = sample_times_ns(rate_hz, k0, k0 + 3)
+def _check_against_quad(v, sched, t):
+    """The first two samples of ``t``: VehicleTruth against ``quad`` split at the schedule's
+    piece boundaries, to the issue's 1e-12 rad and 1e-10 m/s."""
     dth, dv = VehicleTruth(sched, v).increments(t)
     for i in range(2):
         a, b = t[i] / NS, t[i + 1] / NS
@@ -152,6 +146,18 @@ def test_increments_match_adaptive_quadrature(name, rate_hz, k0):
                                          epsabs=1e-16, epsrel=1e-13, limit=200)[0]
         np.testing.assert_allclose(dth[i], ref[:3], rtol=0, atol=1e-12)
         np.testing.assert_allclose(dv[i], ref[3:], rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("rate_hz,k0", [(100.0, 1495), (100.0, 3000), (10.0, 148), (1.0, 45)])
+def test_increments_match_adaptive_quadrature(name, rate_hz, k0):
+    """The issue's tolerances, 1e-12 rad and 1e-10 m/s, on samples in a stop, across a
+    turn start (15 s), inside a turn and at 1 Hz (several panels), against ``quad``
+    split at the piece boundaries."""
+    sched = yuan16(accel_deg_s2=6.0) if k0 == 3000 else yuan16()
+    v = _vehicle(name)
+    t = sample_times_ns(rate_hz, k0, k0 + 3)
+    _check_against_quad(v, sched, t)
 
 
 @pytest.mark.parametrize("lever", [(0.0, 0.0, 0.0), (0.1, -0.05, 0.12)])
@@ -466,15 +472,4 @@ def test_gravity_field_increments_match_quadrature(rate_hz, k0):
     sched = yuan16()
     v = _gravity_vehicle(GRAVITY_SITE)
     t = sample_times_ns(rate_hz, k0, k0 + 3)
-    dth, dv = VehicleTruth(sched, v).increments(t)
-    for i in range(2):
-        a, b = t[i] / NS, t[i + 1] / NS
-        bps = sched.breakpoints(int(t[i]), int(t[i + 1])) / NS
-        edges = [a, *[x for x in bps if a < x < b], b]
-        ref = np.zeros(6)
-        for c in range(6):
-            for lo, hi in zip(edges[:-1], edges[1:]):
-                ref[c] += integrate.quad(lambda s, c=c: _integrand(v, sched, s, c), lo, hi,
-                                         epsabs=1e-16, epsrel=1e-13, limit=200)[0]
-        np.testing.assert_allclose(dth[i], ref[:3], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(dv[i], ref[3:], rtol=0, atol=1e-10)
+    _check_against_quad(v, sched, t)
