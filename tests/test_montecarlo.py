@@ -69,7 +69,7 @@ def results(out: Path) -> tuple[dict, dict, dict]:
         s.pop(key)
     runs = pq.read_table(out / "runs").sort_by([("run", "ascending")]).drop(["wall_s", "cpu_s", "worker"])
     series = pq.read_table(out / "series").sort_by([("run", "ascending"), ("t_s", "ascending")])
-    return _nan_as_text(s), _nan_as_text(runs.to_pydict()), _nan_as_text(series.to_pydict())
+    return s, runs.to_pydict(), series.to_pydict()
 
 
 def _nan_as_text(x):
@@ -77,7 +77,7 @@ def _nan_as_text(x):
     equal results compare equal (NaN != NaN)."""
     if isinstance(x, dict):
         return {k: _nan_as_text(v) for k, v in x.items()}
-    if isinstance(x, list):
+    if isinstance(x, (list, tuple)):
         return [_nan_as_text(v) for v in x]
     return "nan" if isinstance(x, float) and x != x else x
 
@@ -211,4 +211,4 @@ def test_ctrl_c_stops_the_cluster_and_resume_finishes_with_the_same_numbers(refe
                                        "--resume"))
     assert code == 0, stderr
     s, runs, series = results(out)
-    assert s == reference[0] and runs == reference[1] and series == reference[2]
+    assert _nan_as_text((s, runs, series)) == _nan_as_text(reference)
