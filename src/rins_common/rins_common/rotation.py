@@ -261,6 +261,21 @@ def qrotate_s(q: NDArray, v0: float, v1: float, v2: float, out: NDArray) -> None
 
 
 @njit
+def axis_angle_dcm_s(axis: NDArray, c: float, s: float, out: NDArray) -> None:
+    """Rotation matrix of ``cos = c``, ``sin = s`` about the unit ``axis`` (3,), into
+    ``out`` (3, 3): ``R = c I + s [axis x] + (1 - c) axis axis^T`` (Rodrigues)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = (1.0 - c) * axis[i] * axis[j] + (c if i == j else 0.0)
+    out[0, 1] -= s * axis[2]
+    out[0, 2] += s * axis[1]
+    out[1, 0] += s * axis[2]
+    out[1, 2] -= s * axis[0]
+    out[2, 0] -= s * axis[1]
+    out[2, 1] += s * axis[0]
+
+
+@njit
 def qnormalize_s(q: NDArray) -> None:
     """Normalize a single quaternion in place."""
     n = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])

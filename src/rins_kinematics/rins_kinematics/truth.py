@@ -76,7 +76,7 @@ from rins_common import earth
 from rins_common.errors import UserError
 from rins_common.gravity_field import GravityField
 from rins_common.jit import njit
-from rins_common.rotation import quat_conj, quat_mul, quat_rotate, quat_to_dcm
+from rins_common.rotation import axis_angle_dcm_s, quat_conj, quat_mul, quat_rotate, quat_to_dcm
 from rins_common.site import Site
 from rins_common.timing import sample_index, sample_times_ns, stamp_ns
 from rins_common.units import NS
@@ -731,16 +731,7 @@ def _compose_gimbal(idx, tau, w_iv_v, f_v, axis_v, c_turn0, theta0, rate0, accel
             rate = rate0[p] + accel[p] * tt
             c = np.cos(th)
             s = np.sin(th)
-            for r in range(3):            # R(a, th) = c I + s [a x] + (1 - c) a a^T
-                for q in range(3):
-                    rr = (1.0 - c) * ax[r] * ax[q] + (c if r == q else 0.0)
-                    m1[r, q] = rr
-            m1[0, 1] -= s * ax[2]
-            m1[0, 2] += s * ax[1]
-            m1[1, 0] += s * ax[2]
-            m1[1, 2] -= s * ax[0]
-            m1[2, 0] -= s * ax[1]
-            m1[2, 1] += s * ax[0]
+            axis_angle_dcm_s(ax, c, s, m1)
             for r in range(3):
                 for q in range(3):
                     cvb[r, q] = (m1[r, 0] * c_turn0[p, 0, q] + m1[r, 1] * c_turn0[p, 1, q]

@@ -93,7 +93,7 @@ from rins_common.earth import OMEGA_IE, normal_gravity_s
 from rins_common.errors import UserError
 from rins_common.gravity_field import GravityField
 from rins_common.jit import njit
-from rins_common.rotation import dcm_to_quat
+from rins_common.rotation import axis_angle_dcm_s, dcm_to_quat
 from rins_common.site import Site
 from rins_common.units import DEG, KNOT, NS
 from rins_kinematics.route import Route
@@ -596,15 +596,7 @@ def _track_rotation(c0, axis, rate0, acc, tau, c_et, w_et, w_et_dot):
     c = np.cos(phi)
     s = np.sin(phi)
     r = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            r[i, j] = (1.0 - c) * axis[i] * axis[j] + (c if i == j else 0.0)
-    r[0, 1] -= s * axis[2]
-    r[0, 2] += s * axis[1]
-    r[1, 0] += s * axis[2]
-    r[1, 2] -= s * axis[0]
-    r[2, 0] -= s * axis[1]
-    r[2, 1] += s * axis[0]
+    axis_angle_dcm_s(axis, c, s, r)
     for i in range(3):
         for j in range(3):
             c_et[i, j] = c0[i, 0] * r[0, j] + c0[i, 1] * r[1, j] + c0[i, 2] * r[2, j]

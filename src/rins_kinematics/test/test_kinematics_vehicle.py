@@ -133,12 +133,13 @@ def _integrand(v, sched, t_s, comp):
 
 def _check_against_quad(v, sched, t):
     """The first two samples of ``t``: VehicleTruth against ``quad`` split at the schedule's
-    piece boundaries, to the issue's 1e-12 rad and 1e-10 m/s."""
+    and the route's breakpoints, to the issue's 1e-12 rad and 1e-10 m/s."""
     dth, dv = VehicleTruth(sched, v).increments(t)
     for i in range(2):
         a, b = t[i] / NS, t[i + 1] / NS
-        bps = sched.breakpoints(int(t[i]), int(t[i + 1])) / NS
-        edges = [a, *[x for x in bps if a < x < b], b]
+        cuts = np.concatenate([sched.breakpoints(int(t[i]), int(t[i + 1])),
+                               v.breakpoints(int(t[i]), int(t[i + 1]))]) / NS
+        edges = [a, *sorted(x for x in cuts if a < x < b), b]
         ref = np.zeros(6)
         for c in range(6):
             for lo, hi in zip(edges[:-1], edges[1:]):
@@ -317,19 +318,7 @@ def test_route_increments_match_quadrature_across_segment_boundaries(seg, rate_h
     k0 = int(b * rate_hz // NS) - 1
     t = sample_times_ns(rate_hz, k0, k0 + 3)
     assert t[1] < b < t[2]
-    dth, dv = VehicleTruth(sched, v).increments(t)
-    for i in range(2):
-        a, e = t[i] / NS, t[i + 1] / NS
-        cuts = np.concatenate([sched.breakpoints(int(t[i]), int(t[i + 1])),
-                               v.breakpoints(int(t[i]), int(t[i + 1]))]) / NS
-        edges = [a, *sorted(x for x in cuts if a < x < e), e]
-        ref = np.zeros(6)
-        for c in range(6):
-            for lo, hi in zip(edges[:-1], edges[1:]):
-                ref[c] += integrate.quad(lambda s, c=c: _integrand(v, sched, s, c), lo, hi,
-                                         epsabs=1e-16, epsrel=1e-13, limit=200)[0]
-        np.testing.assert_allclose(dth[i], ref[:3], rtol=0, atol=1e-12)
-        np.testing.assert_allclose(dv[i], ref[3:], rtol=0, atol=1e-10)
+    _check_against_quad(v, sched, t)
 
 
 def test_rhumb_increments_match_quadrature():
