@@ -20,12 +20,10 @@ import time
 
 import numpy as np
 
-from rins_common.units import ARCSEC, DEG_H
+from rins_common.units import ARCMIN, DEG_H
 from rins_ins.alignment import textbook_heading_sigma_rad
 from rins_tools.batch import BatchEngine, simulate
 from rins_tools.scenario import load_scenario
-
-ARCMIN = 60.0 * ARCSEC
 
 
 def align_once(name: str, seed: int, sets: tuple[str, ...] = ()) -> dict:

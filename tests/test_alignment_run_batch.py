@@ -37,5 +37,16 @@ def test_run_and_batch_agree_with_self_alignment(tmp_path, ros_domain):
             assert value == pytest.approx(b[key][stat], rel=1e-9, abs=1e-6), (key, stat)
     al = b["alignment"]
     assert al["duration_s"] == pytest.approx(30.0)
+    # the INS node publishes its alignment (/rins/ins/alignment); the run's summary has it,
+    # equal to the batch engine's (the same filter on the same samples, the same truth)
+    assert set(r["alignment"]) == set(al)
+    for key, value in al.items():
+        assert r["alignment"][key] == pytest.approx(value, rel=1e-9, abs=1e-9), key
+    # and so has the summary of the recorded bag (./rins report)
+    rep = _cli(["report", str(tmp_path / "run"), "--json", str(tmp_path / "rep.json")],
+               ros_domain.env)
+    assert rep.returncode == 0, rep.stderr[-2000:]
+    rj = json.loads((tmp_path / "rep.json").read_text())
+    assert rj["alignment"] == pytest.approx(r["alignment"], rel=1e-12)
     # 30 s cannot gyrocompass (the filter knows: its 1-sigma is degrees); consistent with it
     assert abs(al["heading_error_arcmin"]) < 4.0 * al["heading_sigma_arcmin"]

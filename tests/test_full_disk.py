@@ -7,6 +7,7 @@ mounting is not allowed, the same failure is injected with a file-size limit
 """
 from __future__ import annotations
 
+import errno
 import os
 import re
 import shutil
@@ -46,12 +47,18 @@ def small_disk(tmp_path):
 
 
 def _fill(disk: Path, leave_bytes: int) -> None:
+    """Fill ``disk`` to ``leave_bytes`` free. A run writing at full speed may get there
+    first (a loaded machine): a disk already full is the state wanted, not an error."""
     free = shutil.disk_usage(disk).free
-    with open(disk / "filler", "wb") as f:
-        f.truncate(0)
-        chunk = b"\0" * MB
-        for _ in range(max(0, (free - leave_bytes) // MB)):
-            f.write(chunk)
+    try:
+        with open(disk / "filler", "wb") as f:
+            f.truncate(0)
+            chunk = b"\0" * MB
+            for _ in range(max(0, (free - leave_bytes) // MB)):
+                f.write(chunk)
+    except OSError as exc:
+        if exc.errno != errno.ENOSPC:
+            raise
 
 
 def test_writer_stops_cleanly_and_the_bag_reads_back(small_disk):

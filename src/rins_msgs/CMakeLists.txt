@@ -8,6 +8,7 @@ find_package(geometry_msgs REQUIRED)
 
 # One line per interface; add new ones here (and document them in the README's Interfaces).
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Alignment.msg"
   "msg/FlowAck.msg"
   "msg/GimbalState.msg"
   "msg/ImuErrorModel.msg"

@@ -233,7 +233,7 @@ class CovarianceTracker:
         tracker with :meth:`from_sections` without ``vehicle``; the batch engine's bag
         with this method; they must agree, see docs/analytic.md).
         """
-        return cls(scenario.turntable.schedule(), scenario.site, scenario.imu,
+        return cls(scenario.turntable.joint_schedule(), scenario.site, scenario.imu,
                    scenario.ins.vertical, step_s,
                    moving_vehicle(scenario) if moving_base else None)
 
@@ -253,7 +253,7 @@ class CovarianceTracker:
         tt = TurntableConfig.from_dict(turntable)
         st = Site.from_dict(site)
         vc = VehicleConfig.from_dict(vehicle)
-        return cls(tt.schedule(), st, ImuConfig.from_dict(imu), vertical, step_s,
+        return cls(tt.joint_schedule(), st, ImuConfig.from_dict(imu), vertical, step_s,
                    Vehicle(vc, st) if vc.moving else None)
 
     def seed(self, P0: ArrayLike) -> None:

@@ -15,6 +15,12 @@ attitude ``rot_n_vehicle(t) rot_vehicle_imu(t)`` (the vehicle's from
 :class:`rins_kinematics.vehicle.Vehicle`). With ``imu.lever_arm_m`` the accelerometers'
 lever-arm specific force (the simulator's truth with and without the lever arm) is an
 input too, with its first moments within each grid step (:meth:`NavErrorInputs._samples`).
+So is the size effect (``imu.accel.position_{x,y,z}_m``: each accelerometer's own lever arm,
+:mod:`rins_kinematics.size_effect`), per axis. With ``ins.lever_arm_compensation`` the INS
+removes the lever-arm terms of the positions it knows (``ins.accel_position_*_m``); the
+terms are linear in the position, so the input is then the exact lever-arm increment of the
+*unknown part* ``p_i - p_hat_i`` (zero for an exact calibration): the compensation's own
+residual (:mod:`rins_ins.lever_arm`, bounded, sub-millimetre) is not modelled.
 """
 from __future__ import annotations
 
@@ -23,12 +29,14 @@ import copy
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rins_common.rotation import quat_mul, quat_rotate
+from rins_common import earth
+from rins_common.rotation import quat_conj, quat_mul, quat_rotate
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
 from rins_common.units import NS
 from rins_imu_sim.config import NOISE_TERMS, ImuConfig, without_noise
 from rins_imu_sim.model import ImuModel, resolve_constants
+from rins_kinematics.size_effect import accel_positions, size_effect_truth
 from rins_kinematics.truth import VehicleTruth
 from rins_kinematics.two_axis import truth_for
 
@@ -93,22 +101,44 @@ class TruthSamples:
         A moving vehicle: the truth is :class:`rins_kinematics.truth.VehicleTruth` and
         the attitude ``rot_n_imu = rot_n_vehicle(t) rot_vehicle_imu(t)``; None: the
         static vehicle at the site (``site.rot_n_vehicle``).
+    size_effect_m : (3, 3) array_like, optional
+        ``imu.accel.position_{x,y,z}_m`` rows [m, block axes]: accelerometer ``i`` at
+        ``lever_arm_m + size_effect_m[i]`` (:mod:`rins_kinematics.size_effect`).
+    compensated_m : (3, 3) array_like, optional
+        The positions the INS compensates (``ins.accel_position_*_m`` with
+        ``ins.lever_arm_compensation``); the error input is then the lever-arm increment of
+        the positions' difference (module doc). None: no compensation.
     """
 
     def __init__(self, schedule, site: Site, rate_hz: float,
-                 lever_arm_m: ArrayLike = (0.0, 0.0, 0.0), vehicle=None):
+                 lever_arm_m: ArrayLike = (0.0, 0.0, 0.0), vehicle=None,
+                 size_effect_m: ArrayLike | None = None, compensated_m: ArrayLike | None = None):
         self.schedule = schedule
         self.site = site
         self.rate_hz = float(rate_hz)
         self.vehicle = vehicle
         self.lever_arm_m = np.array(lever_arm_m, dtype=float).reshape(3)
-        self.has_lever = bool(np.any(self.lever_arm_m != 0.0))
-        if vehicle is not None:
-            self._truth = VehicleTruth(schedule, vehicle, self.lever_arm_m)
-        else:
-            self._truth = truth_for(schedule, site, self.lever_arm_m)
+        se = np.zeros((3, 3)) if size_effect_m is None else size_effect_m
+        pos = accel_positions(self.lever_arm_m, se)
+        self.has_lever = bool(np.any(pos != 0.0))
+        self._truth = size_effect_truth(schedule, site, self.lever_arm_m, se, vehicle)
+        # the error input's truth: the accelerometers' positions less what the INS removes
+        self._err_truth = self._truth
+        self._earth_term_m = None
+        if compensated_m is not None:
+            known = np.asarray(compensated_m, dtype=float).reshape(3, 3)
+            err = pos - known
+            self._err_truth = size_effect_truth(schedule, site, (0.0, 0.0, 0.0), err, vehicle) \
+                if np.any(err != 0.0) else None
+            # the INS's rate includes the Earth's: it also removes w_ie x (w_ie x p_hat),
+            # which the static truth neglects (VehicleTruth has it: total inertial rate)
+            if vehicle is None and np.any(known != 0.0):
+                self._earth_term_m = known
         # the rotation centre's truth: what the INS navigates
-        self._centre = truth_for(schedule, site) if self.has_lever else None
+        self._centre = None
+        if self._err_truth is not None and (self.has_lever or compensated_m is not None):
+            self._centre = truth_for(schedule, site) if vehicle is None else \
+                VehicleTruth(schedule, vehicle)
         self._last: tuple | None = None
 
     def _get(self, k0: int, k1: int) -> tuple:
@@ -123,15 +153,33 @@ class TruthSamples:
         else:
             q_nv = self.vehicle.state(tm).rot_n_vehicle
         q = quat_mul(q_nv, q_vi)
+        lever, steps = self._lever_input(t, dv, q)
+        self._last = ((k0, k1), (t, dth, dv, q, lever, steps))
+        return self._last[1]
+
+    def _lever_input(self, t: NDArray, dv: NDArray, q: NDArray
+                     ) -> tuple[NDArray | None, NDArray | None]:
+        """The lever-arm error input of the samples (N, 3) and its velocity steps (N, 3),
+        block axes [m/s]; ``(None, None)`` when there is none."""
         lever = steps = None
-        if self.has_lever:
-            lever = dv - self._centre.increments(t)[1]
+        if self._centre is not None:
+            err = self._err_truth
+            lever = (dv if err is self._truth else err.increments(t)[1]) \
+                - self._centre.increments(t)[1]
             # the velocity steps where the gimbal rate jumps: Truth's own (the same
             # boundaries and vectors the simulator's truth adds to dv)
             steps = np.zeros_like(dv)
-            self._truth._add_rate_steps(t, steps)
-        self._last = ((k0, k1), (t, dth, dv, q, lever, steps))
-        return self._last[1]
+            if hasattr(err, "_add_rate_steps"):
+                err._add_rate_steps(t, steps)
+        if self._earth_term_m is not None:
+            w = quat_rotate(quat_conj(q), earth.earth_rate_n(self.site.lat_rad))   # (N, 3)
+            dt = np.diff(t) / NS
+            extra = np.empty_like(dv)
+            for i in range(3):
+                extra[:, i] = np.cross(w, np.cross(w, self._earth_term_m[i]))[:, i] * dt
+            lever = -extra if lever is None else lever - extra
+            steps = np.zeros_like(dv) if steps is None else steps
+        return lever, steps
 
     def get(self, k0: int, k1: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """``(t_ns (N+1,), dtheta_b (N, 3), dv_b (N, 3), rot_n_imu at the middles (N, 4))``
@@ -176,6 +224,8 @@ class NavErrorInputs:
     vehicle : rins_kinematics.vehicle.Vehicle, optional
         A moving vehicle (its motion is not periodic: no cycle is reused; nor with a
         lever arm, see ``__init__``).
+    compensated_m : (3, 3) array_like, optional
+        The accelerometer positions the INS compensates (:class:`TruthSamples`).
 
     The lever-arm specific force of the truth (:meth:`TruthSamples.lever_dv`) is an
     error: it is added to the accelerometer input.
@@ -185,21 +235,24 @@ class NavErrorInputs:
     BLOCK_STEPS = 1800
 
     def __init__(self, schedule, site: Site, imu: ImuConfig, samples_per_step: int,
-                 truth: TruthSamples | None = None, vehicle=None):
+                 truth: TruthSamples | None = None, vehicle=None,
+                 compensated_m: ArrayLike | None = None):
         self.schedule = schedule
         self.site = site
         self.imu = imu
         self.rate_hz = float(imu.rate_hz)
         self.m = int(samples_per_step)
         self._truth = truth if truth is not None else TruthSamples(
-            schedule, site, self.rate_hz, imu.lever_arm_m, vehicle)
+            schedule, site, self.rate_hz, imu.lever_arm_m, vehicle, imu.accel.size_effect_m,
+            compensated_m)
         # a moving vehicle's motion does not repeat with the cycle; with a lever arm the
         # velocity step of a turn ending on the cycle boundary belongs to the next
-        # cycle's first sample, which the first cycle (starting at rest) lacks
-        periodic = (_time_invariant(imu) and self._truth.vehicle is None
-                    and not self._truth.has_lever)
+        # cycle's first sample, which the first cycle (starting at rest) lacks: periodic
+        # from the second cycle on (the first is kept apart, ``_first``)
+        periodic = _time_invariant(imu) and self._truth.vehicle is None
         self._period_steps = self._find_period() if periodic else None
-        self._cache: NDArray | None = None
+        self._cache: tuple[NDArray, NDArray | None] | None = None
+        self._first: tuple[NDArray, NDArray | None] | None = None
         self._model: ImuModel | None = None
         self._next_step = 0
 
@@ -240,7 +293,7 @@ class NavErrorInputs:
         (:meth:`rins_analytic.dynamics.LinearErrorModel.step`).
         """
         t, dth, dv, q = self._truth.get(k0, k1)
-        dth_m, dv_m, _ = model.measure(t, dth, dv)
+        dth_m, dv_m, _ = model.measure(t, dth, dv, temperature=False)
         out = np.empty((len(dth), 6))
         out[:, :3] = rotate_to_nav(q, dth_m - dth)
         lever = self._truth.lever_dv(k0, k1)
@@ -268,12 +321,7 @@ class NavErrorInputs:
         """:meth:`steps` and the summed impulse moments of those steps (K, 6) [m/s s], or
         None when there are none (no lever arm; see :meth:`_samples`)."""
         if self._period_steps is not None:
-            if self._cache is None:
-                P = self._period_steps
-                self._cache = grid_sum(self._samples(self._new_model(), 0, P * self.m)[0],
-                                       self.m)
-            idx = np.arange(j0, j1) % self._period_steps
-            return self._cache[idx], None
+            return self._periodic(j0, j1)
         if self._model is None or j0 != self._next_step:
             if j0 < self._next_step or self._model is None:
                 self._model, self._next_step = self._new_model(), 0
@@ -293,13 +341,38 @@ class NavErrorInputs:
             return np.zeros((0, 6)), None
         return np.concatenate(out), (np.concatenate(moments) if moments else None)
 
+    def _periodic(self, j0: int, j1: int) -> tuple[NDArray, NDArray | None]:
+        """:meth:`steps_with_moments` of periodic inputs: one cycle computed and read
+        back (with a lever arm the second cycle, the first one apart)."""
+        P, m = self._period_steps, self.m
+        if self._cache is None:
+            lever = self._truth.has_lever
+            s, mom = self._samples(self._new_model(), 0, (2 if lever else 1) * P * m)
+            sums = grid_sum(s, m)
+            msum = None if mom is None else grid_sum(mom, m)
+            self._cache = (sums[-P:], None if msum is None else msum[-P:])
+            self._first = (sums[:P], None if msum is None else msum[:P]) if lever else None
+        j = np.arange(j0, j1)
+        (c, cm), first = self._cache, self._first
+        out = c[j % P]
+        mom = None if cm is None else cm[j % P]
+        if first is not None and j0 < P:
+            early = j < P
+            out[early] = first[0][j[early]]
+            if mom is not None:
+                mom[early] = first[1][j[early]]
+        return out, mom
+
     def partial(self, j: int, r: int) -> NDArray:
         """Increments of the first ``r`` samples of step ``j`` (a final partial step),
         shape (1, 6), computed with a fresh model (deterministic, time-invariant case)
         or by continuing the sequential one."""
         if self._period_steps is not None:
             P = self._period_steps
-            jj = j % P
+            if self._truth.has_lever:     # periodic from the second cycle on
+                jj = j if j < P else P + j % P
+            else:
+                jj = j % P
             s = self._samples(self._new_model(), 0, jj * self.m + r)[0]
             return s[jj * self.m:].sum(axis=0, keepdims=True)
         if self._model is None or self._next_step != j:

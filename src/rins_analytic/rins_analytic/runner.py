@@ -17,10 +17,13 @@ from numpy.typing import NDArray
 from rins_common import earth
 from rins_common.conventions import VERTICAL_HOLD
 from rins_common.errors import UserError
+from rins_common.rotation import quat_conj, quat_rotate
 from rins_common.site import Site
 from rins_common.timing import stamps_of
 from rins_common.units import ARCSEC, DEG, NMI, NS
+from rins_kinematics import installation
 from rins_kinematics.vehicle import Vehicle
+from rins_turntable.encoder import attitude_error_vehicle as encoder_attitude_error
 
 from .dynamics import (
     DV,
@@ -33,6 +36,7 @@ from .dynamics import (
     LinearErrorModel,
     position_errors_m,
 )
+from .gravity_input import GravityInput
 from .inputs import NavErrorInputs, deterministic_config, samples_per_step
 from .moving import MovingErrorModel, position_errors_along
 
@@ -126,23 +130,70 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     n_samples = int(round(dur * rate))
     n_full, rem = divmod(n_samples, m)
     vehicle = moving_vehicle(scenario)
-    inputs = NavErrorInputs(scenario.turntable.schedule(), site, deterministic_config(imu), m,
-                            vehicle=vehicle)
+    compensated = ins.accel_positions_m if getattr(ins, "lever_arm_compensation", False) \
+        else None                 # the lever-arm terms the INS removes (inputs module doc)
+    # the joints' actual motion (turntable.servo.*) in the real gimbal geometry
+    # (turntable.geometry.*, imu.mounting_misalignment_arcsec): when and where the sensor
+    # errors point
+    block = scenario.turntable.block_schedule(imu.mounting_misalignment_arcsec)
+    inputs = NavErrorInputs(block, site, deterministic_config(imu), m,
+                            vehicle=vehicle, compensated_m=compensated)
     knots = np.arange(0, n_full + 1, dtype=np.int64) * m
     if rem:
         knots = np.append(knots, n_samples)
     t_ns = stamps_of(rate, knots)       # grid times = stamps of every m-th sample
+    # the truth's actual gravity against the INS's normal gravity (site.gravity.*)
+    gravity = GravityInput(site, rate, m, vehicle)
     if vehicle is None:
-        x = _run_static(site, ins, inputs, m / rate, n_full, rem, chunk_steps)
+        x = _run_static(site, ins, _WithGravity(inputs, gravity), m / rate, n_full, rem,
+                        chunk_steps)
         north, east, up = position_errors_m(site, x)
     else:
         _check_pole(vehicle, t_ns)
-        x = _run_moving(vehicle, ins, inputs, rate, m, t_ns, n_full, rem, chunk_steps)
+        x = _run_moving(vehicle, ins, _WithGravity(inputs, gravity), rate, m, t_ns, n_full,
+                        rem, chunk_steps)
         north, east, up = position_errors_along(vehicle, t_ns, x)
     return LinearModelResult(t_ns=t_ns, states=x, north_m=north, east_m=east, up_m=up,
                              lat_error_arcsec=x[:, I_DLAT] / ARCSEC,
                              lon_error_arcsec=x[:, I_DLON] / ARCSEC,
                              wall_s=time.perf_counter() - t_start)
+
+
+def attitude_error_vehicle(scenario, result: LinearModelResult) -> NDArray:
+    """The INS's vehicle attitude error on the model's grid, (K+1, 3) [rad], vehicle axes.
+
+    The INS reports ``rot_n_vehicle = rot_n_imu Q^T`` with ``Q`` the nominal gimbal of the
+    encoder readings; with the block's error ``phi`` (this model's ``PHI``, ENU:
+    ``C_hat = (I - [phi x]) C``) and the gimbal geometry's ``phi_v``
+    (:func:`rins_kinematics.installation.attitude_error_vehicle`) it is the true one times
+    ``exp(phi_v - rot_vehicle_n phi)``, and the encoders' deterministic angle errors
+    (``turntable.encoder.<joint>.scale_ppm``, harmonics) take their misplacement of the
+    block (:func:`rins_turntable.encoder.attitude_error_vehicle`) off that; this returns
+    the sum (small angles: near level, its x, y, z are the roll, pitch and yaw errors;
+    the encoders' noise, quantization and latency are not in it).
+
+    Parameters
+    ----------
+    scenario : rins_tools.scenario.Scenario
+        The scenario :func:`run_linear_model` ran.
+    result : LinearModelResult
+        Its result.
+    """
+    t = result.t_ns
+    vehicle = moving_vehicle(scenario)
+    q_nv = np.broadcast_to(scenario.site.rot_n_vehicle, (len(t), 4)) if vehicle is None \
+        else vehicle.state(t).rot_n_vehicle
+    block = -quat_rotate(quat_conj(q_nv), result.states[:, PHI])
+    tt = scenario.turntable
+    inst = tt.installation(scenario.imu.mounting_misalignment_arcsec)
+    angles = tt.joint_schedule().state(t).angles_rad
+    # the encoders' deterministic angle errors (scale, harmonics): the reading misplaces
+    # the block by encoder.attitude_error_vehicle, the INS's attitude by minus that
+    enc = tt.encoder
+    d_angles = np.stack([enc.outer.angle_error(angles[:, 0]),
+                         enc.inner.angle_error(angles[:, 1])], axis=-1)
+    return (block + installation.attitude_error_vehicle(angles, inst)
+            - encoder_attitude_error(angles, d_angles))
 
 
 #: Closest approach to a pole the linear model accepts [deg of latitude].
@@ -166,6 +217,25 @@ def _check_pole(vehicle: Vehicle, t_ns: NDArray) -> None:
             f"vehicle: the track reaches latitude {top / DEG:.2f} deg; the linear error model "
             f"(latitude/longitude errors in the ENU frame) is singular at the poles; allowed: "
             f"tracks that stay below {90.0 - POLE_MARGIN_DEG:g} deg of latitude")
+
+
+class _WithGravity:
+    """The sensor errors' step inputs plus the gravity disturbance's (same layout)."""
+
+    def __init__(self, inputs: NavErrorInputs, gravity: GravityInput):
+        self.inputs, self.gravity = inputs, gravity
+        self.rate_hz = inputs.rate_hz
+
+    def steps(self, j0: int, j1: int) -> NDArray:
+        return self.steps_with_moments(j0, j1)[0]
+
+    def steps_with_moments(self, j0: int, j1: int) -> tuple[NDArray, NDArray | None]:
+        incr, moments = self.inputs.steps_with_moments(j0, j1)
+        return (incr + self.gravity.steps(j0, j1) if self.gravity.active else incr), moments
+
+    def partial(self, j: int, r: int) -> NDArray:
+        out = self.inputs.partial(j, r)
+        return out + self.gravity.partial(j, r) if self.gravity.active else out
 
 
 def _run_static(site: Site, ins, inputs: NavErrorInputs, h: float, n_full: int, rem: int,
@@ -201,4 +271,5 @@ def _run_moving(vehicle: Vehicle, ins, inputs: NavErrorInputs, rate: float, m: i
 
 
 __all__ = ["initial_state", "LinearModelResult", "run_linear_model", "moving_vehicle",
+           "attitude_error_vehicle",
            "POLE_MARGIN_DEG"]

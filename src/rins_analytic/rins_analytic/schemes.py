@@ -124,13 +124,112 @@ TERMS: tuple[Term, ...] = tuple(
 _BY_NAME = {t.name: t for t in TERMS}
 
 
+#: What a :class:`KeyTerm` does to the position in the linear model: first order, or
+#: nothing (the block navigates from its own increments, so an error of where the gimbal
+#: puts the block enters the reported attitude only; a servo error changes only where
+#: the sensor errors point, a product with them).
+EFFECT_POSITION = "position"
+EFFECT_ATTITUDE = "attitude only"
+EFFECT_PRODUCT = "with sensor errors only"
+EFFECT_VERTICAL = "vertical channel only"
+
+
+@dataclass(frozen=True)
+class KeyTerm:
+    """An error source of the unit other than an IMU coefficient: one scenario key set to
+    one unit (gravity field, encoders, gimbal geometry, servo, size effect).
+
+    Attributes
+    ----------
+    name : str
+        Row name, e.g. ``gravity.deflection.xi``.
+    key : str
+        The dotted scenario key (``--set`` form).
+    value : str
+        Its value at one unit, as ``--set`` text (YAML: a number or a list).
+    unit_label : str
+        The unit for humans and the JSON.
+    effect : str
+        :data:`EFFECT_POSITION`, :data:`EFFECT_ATTITUDE`, :data:`EFFECT_PRODUCT` or
+        :data:`EFFECT_VERTICAL` (the horizontal position only through the vertical
+        channel, which ``ins.vertical: hold`` keeps).
+    """
+
+    name: str
+    key: str
+    value: str
+    unit_label: str
+    effect: str
+
+    @property
+    def override(self) -> str:
+        """The ``--set KEY=VALUE`` item of one unit."""
+        return f"{self.key}={self.value}"
+
+
+def _joint_terms(joint: str) -> list[KeyTerm]:
+    k = f"turntable.encoder.{joint}"
+    return [KeyTerm(f"encoder.{joint}.scale", f"{k}.scale_ppm", "1", "1 ppm", EFFECT_ATTITUDE),
+            KeyTerm(f"encoder.{joint}.harmonic1", f"{k}.harmonic1_arcsec", "1", "1 arcsec",
+                    EFFECT_ATTITUDE),
+            KeyTerm(f"encoder.{joint}.harmonic2", f"{k}.harmonic2_arcsec", "1", "1 arcsec",
+                    EFFECT_ATTITUDE)]
+
+
+def _vector_terms(prefix: str, key: str, unit: float, label: str, effect: str
+                  ) -> list[KeyTerm]:
+    out = []
+    for i, a in enumerate(_AXES3):
+        v = [0.0, 0.0, 0.0]
+        v[i] = unit
+        out.append(KeyTerm(f"{prefix}.{a}", key, "[" + ", ".join(f"{x:g}" for x in v) + "]",
+                           label, effect))
+    return out
+
+
+#: The unit's own error sources as rows of the scheme comparison (issue 14), each alone
+#: at one unit; the linear model's position response (docs/design-tools.md).
+KEY_TERMS: tuple[KeyTerm, ...] = tuple(
+    [KeyTerm("gravity.deflection.xi", "site.gravity.deflection_xi_arcsec", "1", "1 arcsec",
+             EFFECT_POSITION),
+     KeyTerm("gravity.deflection.eta", "site.gravity.deflection_eta_arcsec", "1", "1 arcsec",
+             EFFECT_POSITION),
+     KeyTerm("gravity.anomaly", "site.gravity.anomaly_mgal", "10", "10 mGal",
+             EFFECT_VERTICAL)]
+    + _joint_terms("outer") + _joint_terms("inner")
+    + [KeyTerm("gimbal.nonorthogonality", "turntable.geometry.nonorthogonality_arcsec", "1",
+               "1 arcsec", EFFECT_ATTITUDE)]
+    + _vector_terms("gimbal.base_misalignment", "turntable.geometry.base_misalignment_arcsec",
+                    1.0, "1 arcsec", EFFECT_ATTITUDE)
+    + _vector_terms("imu.mounting", "imu.mounting_misalignment_arcsec", 1.0, "1 arcsec",
+                    EFFECT_ATTITUDE)
+    + [KeyTerm(f"accel.size_effect.{a}", f"imu.accel.position_{a}_m",
+               "[" + ", ".join("0.01" if b == a else "0" for b in _AXES3) + "]",
+               "1 cm along its axis", EFFECT_POSITION) for a in _AXES3]
+    + [KeyTerm("servo.settling", "turntable.servo.settling_arcsec", "1", "1 arcsec",
+               EFFECT_PRODUCT),
+       KeyTerm("servo.ripple", "turntable.servo.ripple_percent", "1", "1 %", EFFECT_PRODUCT)])
+
+_KEY_BY_NAME = {t.name: t for t in KEY_TERMS}
+
+
+def select_key_terms(names: Iterable[str] | None = None) -> tuple[KeyTerm, ...]:
+    """The :data:`KEY_TERMS` named (all for None), in the catalogue's order; names that
+    are not key terms are ignored (they are IMU terms, :func:`select_terms`)."""
+    if names is None:
+        return KEY_TERMS
+    wanted = set(names)
+    return tuple(t for t in KEY_TERMS if t.name in wanted)
+
+
 def term(name: str) -> Term:
     """The term of that name (:class:`UserError` naming the allowed ones otherwise)."""
     try:
         return _BY_NAME[name]
     except KeyError:
         raise UserError(f"term {name!r} is not known; allowed: " + ", ".join(_BY_NAME)
-                        ) from None
+                        + (" (a row of the unit's own errors, for schemes only)"
+                           if name in _KEY_BY_NAME else "")) from None
 
 
 def select_terms(names: Iterable[str] | None = None) -> tuple[Term, ...]:
@@ -341,4 +440,6 @@ def _blocks(prop, inputs, period: int | None, n_steps: int, h: float, rows: NDAr
         yield j0, xs[:, rows]
 
 
-__all__ = ["Term", "TERMS", "term", "select_terms", "Responses", "unit_responses"]
+__all__ = ["Term", "TERMS", "term", "select_terms", "Responses", "unit_responses",
+           "KeyTerm", "KEY_TERMS", "select_key_terms", "EFFECT_POSITION", "EFFECT_ATTITUDE",
+           "EFFECT_PRODUCT", "EFFECT_VERTICAL"]

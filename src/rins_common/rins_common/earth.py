@@ -180,9 +180,9 @@ from .jit import njit  # noqa: E402
 
 
 @njit
-def principal_radii_s(lat_rad: float, height_m: float) -> tuple[float, float]:
-    """Scalar :func:`principal_radii`: ``(M + h, N + h)`` [m]."""
-    sin_lat = np.sin(lat_rad)
+def radii_of_sin_s(sin_lat: float, height_m: float) -> tuple[float, float]:
+    """``(M + h, N + h)`` [m] from ``sin(lat)`` (kernels that carry the latitude as a
+    direction, not an angle: the wander mechanization)."""
     w2 = 1.0 - E2 * sin_lat * sin_lat
     rn = A / np.sqrt(w2)
     rm = rn * (1.0 - E2) / w2
@@ -190,9 +190,20 @@ def principal_radii_s(lat_rad: float, height_m: float) -> tuple[float, float]:
 
 
 @njit
-def normal_gravity_s(lat_rad: float, height_m: float) -> float:
-    """Scalar :func:`normal_gravity` [m/s^2]."""
-    sin2 = np.sin(lat_rad) ** 2
+def gravity_of_sin2_s(sin2: float, height_m: float) -> float:
+    """Normal gravity [m/s^2] from ``sin(lat)^2`` (the formula of :func:`normal_gravity`)."""
     g0 = GAMMA_E * (1.0 + K_SOMIGLIANA * sin2) / np.sqrt(1.0 - E2 * sin2)
     h = height_m
     return g0 * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * sin2) * h + 3.0 * h * h / A**2)
+
+
+@njit
+def principal_radii_s(lat_rad: float, height_m: float) -> tuple[float, float]:
+    """Scalar :func:`principal_radii`: ``(M + h, N + h)`` [m]."""
+    return radii_of_sin_s(np.sin(lat_rad), height_m)
+
+
+@njit
+def normal_gravity_s(lat_rad: float, height_m: float) -> float:
+    """Scalar :func:`normal_gravity` [m/s^2]."""
+    return gravity_of_sin2_s(np.sin(lat_rad) ** 2, height_m)

@@ -230,6 +230,33 @@ def qrotvec_s(phi0: float, phi1: float, phi2: float, out: NDArray) -> None:
     out[3] = c
 
 
+#: Largest squared angle [rad^2] of :func:`qrotvec_series_s`'s series branch (0.01 rad):
+#: the first term left out is ``a^10 / (2^10 10!)`` relative, below 1e-26 there.
+SERIES_A2_MAX: float = 1e-4
+
+
+@njit
+def qrotvec_series_s(phi0: float, phi1: float, phi2: float, out: NDArray) -> None:
+    """:func:`qrotvec_s` with its series carried to ``a^8``, so the sines are needed only
+    above 0.01 rad (:data:`SERIES_A2_MAX`): a sample's rotation on a rolling ship or a
+    turning gimbal costs no libm call. Equal to the closed form to rounding (1 ulp)."""
+    a2 = phi0 * phi0 + phi1 * phi1 + phi2 * phi2
+    if a2 < SERIES_A2_MAX:
+        # sin(a/2)/a and cos(a/2) by Horner in a^2 (Taylor to a^8)
+        k = 0.5 + a2 * (-1.0 / 48.0 + a2 * (1.0 / 3840.0 + a2 * (-1.0 / 645120.0
+                                                               + a2 / 185794560.0)))
+        c = 1.0 + a2 * (-0.125 + a2 * (1.0 / 384.0 + a2 * (-1.0 / 46080.0
+                                                         + a2 / 10321920.0)))
+    else:
+        a = np.sqrt(a2)
+        k = np.sin(0.5 * a) / a
+        c = np.cos(0.5 * a)
+    out[0] = phi0 * k
+    out[1] = phi1 * k
+    out[2] = phi2 * k
+    out[3] = c
+
+
 @njit
 def qtorotvec_s(q: NDArray, out: NDArray) -> None:
     """``out`` = rotation vector [rad] of a single quaternion, angle in [0, pi] (the scalar

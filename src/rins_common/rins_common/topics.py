@@ -31,6 +31,8 @@ INS_FIX = "/rins/ins/fix"
 INS_ODOM = "/rins/ins/odom"
 INS_IMU = "/rins/ins/imu"
 INS_ERROR = "/rins/ins/error"
+#: The INS's self-alignment result (``rins_msgs/Alignment``, latched), once, at its end.
+INS_ALIGNMENT = "/rins/ins/alignment"
 #: The INS's external height reference (``ins.height_reference: external``; published by
 #: imu_sim_node just before each IMU sample): ``geometry_msgs/PointStamped``, one per IMU
 #: sample at its stamp,

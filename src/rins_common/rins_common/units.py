@@ -14,6 +14,8 @@ DEG: float = math.pi / 180.0
 """Radians per degree."""
 ARCSEC: float = DEG / 3600.0
 """Radians per arc second."""
+ARCMIN: float = DEG / 60.0
+"""Radians per arc minute."""
 HOUR: float = 3600.0
 """Seconds per hour."""
 DAY: float = 86400.0
@@ -28,6 +30,8 @@ DEG_H_RTH: float = DEG_H / math.sqrt(HOUR)
 """rad/s/sqrt(s) per deg/h/sqrt(h) (rate random walk)."""
 PPM: float = 1e-6
 """Dimensionless per part-per-million."""
+PERCENT: float = 1e-2
+"""Dimensionless per percent."""
 UG: float = 1e-6 * G0
 """m/s^2 per micro-g."""
 UG_RTHZ: float = UG

@@ -98,6 +98,10 @@ ACCEL = Section("accel", (
         "[x, y, z] [ppm per degC]", kind="vec3", lo=-1e4, hi=1e4),
     Key("pulse_weight_mm_s", 0.0, "output quantization: velocity per accelerometer pulse "
         "(remainder carried); 0 = no quantization [mm/s]", lo=0.0, hi=1000.0),
+    *(Key(f"position_{a}_m", list(_ZERO3), f"size effect: position of the {a} accelerometer "
+          "relative to imu.lever_arm_m, IMU block axes [x, y, z]; it feels the lever-arm "
+          "terms of its own point (docs/imu.md, Size effect) [m]", kind="vec3", lo=-1.0, hi=1.0)
+      for a in "xyz"),
 ), doc="Accelerometers: the paper's eq. 3 and the further error terms.")
 
 TEMPERATURE = Section("temperature", (
@@ -120,6 +124,10 @@ SECTION = Section("imu", (
         kind="int", lo=0, hi=2**63 - 1),
     Key("lever_arm_m", list(_ZERO3), "position of the accelerometers relative to the gimbal's "
         "rotation centre, IMU block axes [x, y, z] [m]", kind="vec3", lo=-10.0, hi=10.0),
+    Key("mounting_misalignment_arcsec", list(_ZERO3), "mounting misalignment of the IMU block "
+        "on the inner gimbal, a small rotation vector [x, y, z] (block -> inner gimbal); x, y "
+        "are the non-orthogonality of the inner axis to the block (rins_kinematics."
+        "installation, docs/gimbal.md) [arcsec]", kind="vec3", lo=-3600.0, hi=3600.0),
     GYRO,
     ACCEL,
     TEMPERATURE,
@@ -167,6 +175,15 @@ class AccelConfig:
     bias_tc_ug_per_degc: tuple[float, float, float] = _ZERO3
     scale_factor_tc_ppm_per_degc: tuple[float, float, float] = _ZERO3
     pulse_weight_mm_s: float = 0.0
+    position_x_m: tuple[float, float, float] = _ZERO3
+    position_y_m: tuple[float, float, float] = _ZERO3
+    position_z_m: tuple[float, float, float] = _ZERO3
+
+    @property
+    def size_effect_m(self) -> tuple[tuple[float, float, float], ...]:
+        """Rows ``position_{x,y,z}_m``: each accelerometer's position relative to
+        ``imu.lever_arm_m`` (3, 3) [m, block axes] (zero: no size effect)."""
+        return (tuple(self.position_x_m), tuple(self.position_y_m), tuple(self.position_z_m))
 
 
 @dataclass(frozen=True)
@@ -189,6 +206,7 @@ class ImuConfig:
     rate_hz: float = 100.0
     seed: int = 0
     lever_arm_m: tuple[float, float, float] = _ZERO3
+    mounting_misalignment_arcsec: tuple[float, float, float] = _ZERO3
     gyro: GyroConfig = field(default_factory=GyroConfig)
     accel: AccelConfig = field(default_factory=AccelConfig)
     temperature: TemperatureConfig = field(default_factory=TemperatureConfig)
@@ -205,6 +223,7 @@ class ImuConfig:
         """
         v = parse(SECTION, data, prefix)
         return cls(rate_hz=v["rate_hz"], seed=v["seed"], lever_arm_m=v["lever_arm_m"],
+                   mounting_misalignment_arcsec=v["mounting_misalignment_arcsec"],
                    gyro=GyroConfig(**v["gyro"]),
                    accel=AccelConfig(**v["accel"]),
                    temperature=TemperatureConfig(**v["temperature"]))

@@ -202,7 +202,8 @@ class ImuModel:
 
     # -- the measurement ----------------------------------------------------------------
     def measure(self, t_ns: ArrayLike, dtheta_true: ArrayLike, dv_true: ArrayLike,
-                errors_only: bool = False) -> tuple[NDArray, NDArray, NDArray]:
+                errors_only: bool = False, temperature: bool = True
+                ) -> tuple[NDArray, NDArray, NDArray]:
         """Measured increments over ``[t_ns[i], t_ns[i+1]]``.
 
         Parameters
@@ -217,6 +218,10 @@ class ImuModel:
             Return the errors ``measured - true`` before quantization, formed directly
             (not as a difference of two large numbers): for tests and error analysis.
             Quantization is then not applied (its remainders do not advance).
+        temperature : bool
+            Also return the temperature at the stamps; False (the batch engine, which
+            publishes none) skips it and returns an empty array in its place. The
+            increments do not depend on it.
 
         Returns
         -------
@@ -237,7 +242,8 @@ class ImuModel:
                              f"the previous one ended at {self._t_last} ns")
         if n == 0:
             return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
-        out = _Out(dtheta=np.empty((n, 3)), dv=np.empty((n, 3)), temperature_degc=np.empty(n))
+        out = _Out(dtheta=np.empty((n, 3)), dv=np.empty((n, 3)),
+                   temperature_degc=np.empty(n if temperature else 0))
         _kernel(t, dth, dv, self._p, self._noise, self._noise_on, self._state, out, errors_only)
         self._t_last = int(t[-1])
         return out.dtheta, out.dv, out.temperature_degc
@@ -409,7 +415,8 @@ def _kernel(t_ns, dth, dv, params, noise, on, state, out, errors_only):
     :data:`PARAMETERS` record; ``noise`` a :class:`_Noise` of PCG64 streams, drawn one
     standard normal per sample and axis, in that order, when the matching field of
     ``on`` is true (:func:`rins_imu_sim.pcg64.standard_normal`); updates the
-    :data:`STATE` record ``state`` in place and writes ``out`` (:class:`_Out`).
+    :data:`STATE` record ``state`` in place and writes ``out`` (:class:`_Out`; the
+    temperature only when ``out.temperature_degc`` has N rows).
     """
     g, a, tc = params[0]["gyro"], params[0]["accel"], params[0]["temperature"]
     b_g, s_g, asym_g = g["bias"], g["scale_factor"], g["asymmetry"]
@@ -430,6 +437,7 @@ def _kernel(t_ns, dth, dv, params, noise, on, state, out, errors_only):
     gm_g, rrw_g, gm_a = s["gyro_gm"], s["gyro_rrw"], s["accel_gm"]
     rem_g, rem_a = s["gyro_remainder"], s["accel_remainder"]
     out_g, out_a, temp_out = out.dtheta, out.dv, out.temperature_degc
+    want_temp = temp_out.shape[0] == dth.shape[0]    # the stamps' temperature wanted
     w_d = 2.0 * math.pi / period
     rise_tau = rise * tau_w
     amp2 = amp * 2.0
@@ -493,8 +501,10 @@ def _kernel(t_ns, dth, dv, params, noise, on, state, out, errors_only):
             if amp != 0.0:
                 # mean of amp sin(w t) over [t0, t1] = amp (cos(w t0) - cos(w t1)) / (w dt)
                 tmean += amp2 * math.sin(0.5 * w_d * (t0 + t1)) * s_half / w_dt
-                tend += amp * math.sin(w_d * t1)
-            temp_out[k] = tend
+                if want_temp:
+                    tend += amp * math.sin(w_d * t1)
+            if want_temp:
+                temp_out[k] = tend
             blk[0, kk] = dt
             blk[1, kk] = inv_dt
             blk[2, kk] = tmean - t_ref

@@ -10,7 +10,8 @@ Parameters (read-only, declared with descriptors and ranges from the config sect
   turntable node from the same keys, so the motion has one definition;
 * ``vehicle.*`` (:data:`rins_kinematics.vehicle.SECTION`): the vehicle the gimbal sits on.
   ``static`` (the default) keeps the closed-form truth of the test stand
-  (:func:`rins_kinematics.two_axis.truth_for`, :func:`~rins_kinematics.truth.truth_state`);
+  (:func:`rins_kinematics.size_effect.size_effect_truth`: ``truth_for`` unless
+  ``accel.position_*_m`` is set, :func:`~rins_kinematics.truth.truth_state`);
   ``moored`` and ``transit`` take the IMU truth from
   :class:`~rins_kinematics.truth.VehicleTruth` and the truth topics from
   :func:`~rins_kinematics.truth.vehicle_truth_state`, the functions the batch engine
@@ -78,7 +79,6 @@ from tf2_msgs.msg import TFMessage
 from rins_common import earth, topics
 from rins_common import site as _site
 from rins_common.config import Key, Section, parse
-from rins_common.errors import UserError
 from rins_common.ros_params import (
     ACK_QOS,
     LATCHED_QOS,
@@ -95,8 +95,8 @@ from rins_common.rotation import quat_conj, quat_rotate
 from rins_common.timing import sample_index, sample_times_ns
 from rins_common.units import DEG, NS
 from rins_kinematics import vehicle as _vehicle
-from rins_kinematics.truth import TruthState, VehicleTruth, truth_state, vehicle_truth_state
-from rins_kinematics.two_axis import truth_for
+from rins_kinematics.size_effect import size_effect_truth
+from rins_kinematics.truth import TruthState, truth_state, vehicle_truth_state
 from rins_msgs.msg import FlowAck, ImuErrorModel
 from rins_turntable import config as _turntable
 
@@ -159,6 +159,11 @@ class ImuSimNode(Node):
         self.site = _site.Site.from_dict(site_values, prefix="site")
         self.turntable = _turntable.TurntableConfig.from_dict(tt_values, prefix="turntable")
         self.schedule = self.turntable.schedule()
+        self.joint_schedule = self.turntable.joint_schedule()  # what the joints follow (servo)
+        # what the block really follows: that in the real gimbal geometry
+        # (turntable.geometry.*, mounting_misalignment_arcsec; rins_kinematics.installation)
+        self.block_schedule = self.turntable.block_schedule(
+            self.config.mounting_misalignment_arcsec, self.joint_schedule)
         self.rate_hz = self.config.rate_hz
         self._set_truth(_vehicle.VehicleConfig.from_dict(vehicle_values, prefix="vehicle"))
         self.model = ImuModel(self.config)
@@ -204,16 +209,15 @@ class ImuSimNode(Node):
     def _set_truth(self, vehicle: _vehicle.VehicleConfig) -> None:
         """The IMU truth and the truth state of the static test stand or the moving vehicle
         (``self.vehicle`` None for the static one), as the batch engine builds them."""
+        size = self.config.accel.size_effect_m      # imu.accel.position_*_m (size effect)
         if not vehicle.moving:
             self.vehicle = None
-            self.truth = truth_for(self.schedule, self.site, self.config.lever_arm_m)
+            self.truth = size_effect_truth(self.block_schedule, self.site,
+                                           self.config.lever_arm_m, size)
             return
-        if any(x != 0.0 for x in self.config.lever_arm_m):
-            raise UserError(f"lever_arm_m: {list(self.config.lever_arm_m)} with vehicle.motion: "
-                            f"{vehicle.motion}; allowed: [0, 0, 0] (the lever-arm terms of a "
-                            "moving vehicle are not modelled)")
         self.vehicle = _vehicle.Vehicle(vehicle, self.site)
-        self.truth = VehicleTruth(self.schedule, self.vehicle, self.config.lever_arm_m)
+        self.truth = size_effect_truth(self.block_schedule, self.site, self.config.lever_arm_m,
+                                       size, self.vehicle)
 
     def truth_state(self, t_ns: np.ndarray) -> TruthState:
         """The vehicle's true state at ``t_ns`` (what the truth topics and /tf carry)."""
@@ -281,7 +285,7 @@ class ImuSimNode(Node):
             # boundaries t_{k-1} .. t_{k1-1}: samples next_k .. k1-1 with their starts
             t_ns = sample_times_ns(self.rate_hz, self._next_k - 1, k1)
             dth, dv = self.truth.increments(t_ns)
-            dth_m, dv_m, _ = self.model.measure(t_ns, dth, dv)
+            dth_m, dv_m, _ = self.model.measure(t_ns, dth, dv, temperature=False)
             if self.height_reference is not None:
                 self._publish_heights(t_ns[1:])
             self._publish_imu(t_ns, dth_m, dv_m)

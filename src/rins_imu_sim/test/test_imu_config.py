@@ -68,7 +68,12 @@ def test_navgrade_switches_every_error_term_on():
     cfg = ImuConfig.from_dict(imu)
     values = cfg.to_dict()
     for path, _key in iter_keys(SECTION):
-        if path in ("rate_hz", "seed") or path.startswith("temperature.") \
+        # (the block's mounting on the gimbal is an installation error, not the sensor's:
+        # it would move only navgrade's attitude output; docs/gimbal.md)
+        # (nor the size effect, accel.position_*_m: a navigation-grade INS compensates its
+        # block's geometry; navgrade's lever_arm_m is that residual; docs/imu.md)
+        if path in ("rate_hz", "seed", "mounting_misalignment_arcsec") \
+                or path.startswith(("temperature.", "accel.position_")) \
                 or path.endswith("_tau_s"):
             continue
         v = values

@@ -143,12 +143,26 @@ def test_vehicle_truth_topics_and_increments(ros_context):
 def test_bad_vehicle_parameters_refuse_to_start(ros_context):
     with pytest.raises(UserError, match=r"vehicle\.motion: 'boat'"):
         ImuSimNode(context=ros_context, parameter_overrides=_overrides({"motion": "boat"}))
-    with pytest.raises(UserError, match=r"lever_arm_m: .* vehicle\.motion: transit"):
-        ImuSimNode(context=ros_context, parameter_overrides=_overrides(
-            lever_arm_m=[0.1, 0.0, 0.0]))
     with pytest.raises(UserError, match=r"vehicle\.roll_amplitude_deg"):
         ImuSimNode(context=ros_context, parameter_overrides=_overrides(
             {"motion": "moored", "roll_amplitude_deg": [60.0, 30.0, 1.0]}))
+
+
+def test_lever_arm_on_the_moving_vehicle_is_the_batch_engines_truth(ros_context):
+    """A lever arm under way: the node's truth is the batch engine's (VehicleTruth with the
+    lever-arm terms), bit for bit."""
+    node = ImuSimNode(context=ros_context, parameter_overrides=_overrides(
+        lever_arm_m=[0.1, -0.05, 0.02]))
+    try:
+        t = sample_times_ns(RATE_HZ, 0, 2001)
+        want = VehicleTruth(node.block_schedule, node.vehicle, (0.1, -0.05, 0.02)).increments(t)
+        got = node.truth.increments(t)
+        assert_array_equal(got[0], want[0])
+        assert_array_equal(got[1], want[1])
+        plain = VehicleTruth(node.block_schedule, node.vehicle).increments(t)[1]
+        assert np.max(np.abs(got[1] - plain)) > 1e-6     # the terms are really there
+    finally:
+        node.destroy_node()
 
 
 def test_external_height_reference_stream(ros_context):

@@ -86,6 +86,7 @@ the same result bit for bit.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -629,7 +630,52 @@ def attitude_errors(rot_n_vehicle: ArrayLike, rot_n_vehicle_true: ArrayLike
     return float(d[0]), float(d[1]), float(d[2])
 
 
+@dataclass(frozen=True)
+class AlignmentReport:
+    """The alignment's outcome against the truth (what the summary and
+    ``/rins/ins/alignment`` carry).
+
+    Attributes
+    ----------
+    t_ns : int
+        End of the alignment [ns].
+    duration_s : float
+        Its length [s] (from ``t0_ns``).
+    rot_n_vehicle : (4,)
+        Aligned vehicle attitude base_link -> ENU (block attitude un-rotated with the
+        gimbal reading at ``t_ns``).
+    roll_error_rad, pitch_error_rad, heading_error_rad : float
+        Aligned - true (:func:`attitude_errors`); NaN without the truth.
+    sigma_psi_rad : (3,)
+        The filter's 1-sigma about E, N, U [rad].
+    """
+
+    t_ns: int
+    duration_s: float
+    rot_n_vehicle: NDArray
+    roll_error_rad: float
+    pitch_error_rad: float
+    heading_error_rad: float
+    sigma_psi_rad: NDArray
+
+
+def alignment_report(result: AlignmentResult, rot_vehicle_imu: ArrayLike,
+                     rot_n_vehicle_true: ArrayLike | None, t0_ns: int = 0) -> AlignmentReport:
+    """The :class:`AlignmentReport` of ``result`` with the gimbal reading
+    ``rot_vehicle_imu`` (4,) at its end and the true vehicle attitude there (None: unknown,
+    the errors are NaN); ``t0_ns`` the alignment's start [ns]."""
+    rot_n_vehicle = quat_normalize(quat_mul(np.asarray(result.rot_n_imu, dtype=float),
+                                            quat_conj(np.asarray(rot_vehicle_imu, dtype=float))))
+    errs = (math.nan,) * 3 if rot_n_vehicle_true is None else \
+        attitude_errors(rot_n_vehicle, rot_n_vehicle_true)
+    return AlignmentReport(t_ns=int(result.t_ns), duration_s=(result.t_ns - t0_ns) / NS,
+                           rot_n_vehicle=rot_n_vehicle, roll_error_rad=errs[0],
+                           pitch_error_rad=errs[1], heading_error_rad=errs[2],
+                           sigma_psi_rad=result.sigma_psi_rad)
+
+
 __all__ = ["ALIGNMENT_TRUTH", "ALIGNMENT_GYROCOMPASS", "ALIGNMENT_MODES", "Aligner",
+           "AlignmentReport", "alignment_report",
            "AlignmentResult", "FilterModel", "aligned_state", "attitude_errors",
            "coarse_attitude", "predicted_covariance", "textbook_heading_sigma_rad",
            "phase_times_ns", "fine_step_times_ns", "check_site"]

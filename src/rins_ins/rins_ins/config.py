@@ -116,6 +116,15 @@ SECTION = Section("ins", (
     Key("alignment_velocity_sigma_m_s", 0.003, "fine-alignment filter: 1-sigma of the "
         "zero-velocity measurement at 1 Hz (mooring and sea-state motion) [m/s]",
         lo=0.0, lo_open=True, hi=100.0),
+    Key("lever_arm_compensation", False, "remove from each accelerometer's increment the "
+        "lever-arm terms of its known position (ins.accel_position_*_m) with the INS's own "
+        "gyro rates, before the strapdown (rins_ins.lever_arm; docs/imu.md, Size effect)",
+        kind="bool"),
+    *(Key(f"accel_position_{a}_m", (0.0, 0.0, 0.0), f"the INS's record of the {a} "
+          "accelerometer's position relative to the gimbal's rotation centre (the navigation "
+          "point), IMU block axes [x, y, z]; exact calibration: imu.lever_arm_m + "
+          f"imu.accel.position_{a}_m; used with lever_arm_compensation [m]", kind="vec3",
+          lo=-10.0, hi=10.0) for a in "xyz"),
 ), doc="Strapdown navigation: frames, vertical channel, initial errors, alignment, stream "
    "handling.")
 
@@ -152,6 +161,10 @@ class InsConfig:
     alignment_arw_deg_rth: float = 0.0007
     alignment_vrw_ug_rthz: float = 5.0
     alignment_velocity_sigma_m_s: float = 0.003
+    lever_arm_compensation: bool = False
+    accel_position_x_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    accel_position_y_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    accel_position_z_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "ins") -> InsConfig:
@@ -168,7 +181,19 @@ class InsConfig:
                             f"allowed with {prefix}.mechanization: {cfg.mechanization!r}; "
                             f"allowed: {HEIGHT_REFERENCE_SITE!r}, or mechanization "
                             f"{MECHANIZATION_WANDER!r}")
+        if cfg.lever_arm_compensation and not any(any(p) for p in cfg.accel_positions_m):
+            raise UserError(f"{prefix}.lever_arm_compensation: true is not allowed with "
+                            f"{prefix}.accel_position_x_m, _y_m, _z_m all [0, 0, 0] (nothing "
+                            "to compensate); allowed: false, or the accelerometers' positions "
+                            "(imu.lever_arm_m + imu.accel.position_*_m)")
         return cfg
+
+    @property
+    def accel_positions_m(self) -> tuple[tuple[float, float, float], ...]:
+        """Rows ``accel_position_{x,y,z}_m`` (3, 3) [m, block axes]: where the INS knows
+        its accelerometers to be (:mod:`rins_ins.lever_arm`)."""
+        return (tuple(self.accel_position_x_m), tuple(self.accel_position_y_m),
+                tuple(self.accel_position_z_m))
 
     @property
     def gyrocompass(self) -> bool:

@@ -47,8 +47,9 @@ from rins_common.rotation import (
 from rins_common.site import Site
 from rins_common.units import NS
 
-from .alignment import Aligner, AlignmentResult, aligned_state
+from .alignment import Aligner, AlignmentReport, AlignmentResult, aligned_state, alignment_report
 from .config import NAV_FRAME_BLOCK, InsConfig
+from .lever_arm import LeverArmCompensator
 from .strapdown import NavOutputs, NavState, Strapdown, initial_state, output_times_ns
 
 #: Gimbal attitudes: an (N, 4) array of ``rot_vehicle_imu`` at the sample stamps, or a
@@ -123,7 +124,7 @@ def _unrotate_one(dth: NDArray, dv: NDArray, qa: NDArray, qb: NDArray, frac: flo
 
 
 @njit
-def _gimbal_rotations(q_prev: NDArray, q: NDArray) -> NDArray:
+def gimbal_rotations_of(q_prev: NDArray, q: NDArray) -> NDArray:
     """``r_k = rotvec(q_{k-1}^-1 q_k)`` (N, 3) [rad], block axes, for the gimbal attitudes
     ``q`` (N, 4) at the sample stamps after ``q_prev`` (4,): the gimbal's rotation over
     each sample (what :func:`gimbal_interval` gives, one compiled loop, normalising)."""
@@ -272,12 +273,20 @@ class Navigator:
         self.config = config
         self.vehicle0 = vehicle0
         self.block = config.nav_frame == NAV_FRAME_BLOCK
+        # ins.lever_arm_compensation: each accelerometer moved to the navigation point
+        self.lever = LeverArmCompensator(config.accel_positions_m) \
+            if getattr(config, "lever_arm_compensation", False) else None
         self.reset(t0_ns, rot_vehicle_imu0)
 
     def reset(self, t0_ns: int, rot_vehicle_imu0: ArrayLike = IDENTITY) -> None:
         """Restart from the initial state at ``t0_ns`` (e.g. after a clock jump); with
         ``alignment: gyrocompass`` the alignment starts again there."""
         self.aligner: Aligner | None = None
+        #: the gimbal reading at the end of the alignment (what it was un-rotated with)
+        self.alignment_rot_vehicle_imu: NDArray | None = None
+        self._t0_ns = int(t0_ns)
+        if self.lever is not None:
+            self.lever.reset()
         if self.config.gyrocompass:
             self.aligner = Aligner(self.site, self.config, t0_ns, self._known_position())
             self.core = None
@@ -300,6 +309,15 @@ class Navigator:
         or while aligning)."""
         return None if self.aligner is None else self.aligner.result
 
+    def alignment_report(self, rot_n_vehicle_true: ArrayLike | None) -> AlignmentReport | None:
+        """The alignment's :class:`rins_ins.alignment.AlignmentReport` against the true
+        vehicle attitude at its end (None: unknown, NaN errors); None before it ends."""
+        result = self.alignment
+        if result is None:
+            return None
+        return alignment_report(result, self.alignment_rot_vehicle_imu, rot_n_vehicle_true,
+                                self._t0_ns)
+
     @property
     def aligning(self) -> bool:
         """True while the INS aligns itself (it produces no outputs then)."""
@@ -317,6 +335,7 @@ class Navigator:
         self._q_prev = q_end
         self._t_ns = int(t[used])
         if self.aligner.done:
+            self.alignment_rot_vehicle_imu = np.array(q_end, dtype=float)
             state = aligned_state(self.aligner.result, self.config, q_end,
                                   self._known_position())
             self.core = Strapdown(state, self.config, height_ref_m=self.site.height_m)
@@ -328,7 +347,8 @@ class Navigator:
         return self._t_ns
 
     def update(self, t_ns: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike,
-               rot_vehicle_imu: GimbalSource, height_ref_m: ArrayLike | None = None
+               rot_vehicle_imu: GimbalSource, height_ref_m: ArrayLike | None = None,
+               gimbal_rotations: Callable[[NDArray], NDArray | None] | None = None
                ) -> NavSolution:
         """Navigate N block samples; return the vehicle solution at the output stamps.
 
@@ -347,13 +367,14 @@ class Navigator:
             from outside the INS (``ins.height_reference: external``; NaN where there is
             no reading: the loop coasts). None with ``external``: the height is held at
             ``site.height_m`` (as ``height_reference: site``); ignored otherwise.
+        gimbal_rotations : callable, optional
+            ``f(t_ns (N+1,))`` -> the gimbal's rotation over each interval (N, 3) [rad],
+            block axes, as :func:`gimbal_rotations_of` gives from the attitudes (e.g. read
+            from a one-cycle table), or None where it has none; block mode only. Default:
+            computed from ``rot_vehicle_imu``.
         """
-        t = np.ascontiguousarray(t_ns, dtype=np.int64)
-        dth = np.asarray(dtheta_b, dtype=float).reshape(-1, 3)
-        dv = np.asarray(dv_b, dtype=float).reshape(-1, 3)
+        t, dth, dv = self._samples(t_ns, dtheta_b, dv_b)
         n = len(dth)
-        if len(t) != n + 1:
-            raise ValueError(f"t_ns needs N+1 = {n + 1} boundaries, got {len(t)}")
         if n == 0:
             return _EMPTY
         fn = rot_vehicle_imu if callable(rot_vehicle_imu) else None
@@ -370,6 +391,7 @@ class Navigator:
             q_all = None if q_all is None else q_all[used:]
             height_ref_m = None if height_ref_m is None else height_ref_m[used:]
         self._gimbal_fn = fn
+        self._rotations_fn = gimbal_rotations
         href = None if height_ref_m is None or not self.config.external_height else \
             np.asarray(height_ref_m, dtype=float).reshape(len(dth))
         o = self._integrate(t, dth, dv, q_all, href)
@@ -383,6 +405,20 @@ class Navigator:
         self._t_ns = int(t[-1])
         return sol
 
+    def _samples(self, t_ns: ArrayLike, dtheta_b: ArrayLike, dv_b: ArrayLike
+                 ) -> tuple[NDArray, NDArray, NDArray]:
+        """The checked stamps (N+1,) and increments (N, 3) of :meth:`update`, the
+        accelerometers' moved to the navigation point with ``ins.lever_arm_compensation``
+        (:mod:`rins_ins.lever_arm`; before the alignment and the strapdown)."""
+        t = np.ascontiguousarray(t_ns, dtype=np.int64)
+        dth = np.asarray(dtheta_b, dtype=float).reshape(-1, 3)
+        dv = np.asarray(dv_b, dtype=float).reshape(-1, 3)
+        if len(t) != len(dth) + 1:
+            raise ValueError(f"t_ns needs N+1 = {len(dth) + 1} boundaries, got {len(t)}")
+        if self.lever is not None and len(dth):
+            dv = self.lever.apply(t, dth, dv)
+        return t, dth, dv
+
     def _integrate(self, t: NDArray, dth: NDArray, dv: NDArray, q_all: NDArray | None,
                    href: NDArray | None = None) -> NavOutputs:
         """The strapdown over the chunk, in the navigated frame, to the output stamps
@@ -390,9 +426,11 @@ class Navigator:
         out_t = output_times_ns(self.config.output_rate_hz, int(t[0]), int(t[-1]))
         if self.block:
             # the gimbal's rotation over every sample, for the turn boundaries (S4a, W5)
-            q_b = q_all if q_all is not None else self._gimbal_fn(t[1:])
-            r_b = _gimbal_rotations(np.ascontiguousarray(self._q_prev, dtype=float),
-                                    np.ascontiguousarray(q_b, dtype=float))
+            r_b = None if self._rotations_fn is None else self._rotations_fn(t)
+            if r_b is None:
+                q_b = q_all if q_all is not None else self._gimbal_fn(t[1:])
+                r_b = gimbal_rotations_of(np.ascontiguousarray(self._q_prev, dtype=float),
+                                        np.ascontiguousarray(q_b, dtype=float))
             return self.core.update(t, dth, dv, out_t, gimbal_b=r_b, height_ref_m=href)
         q_a_all = np.concatenate([self._q_prev[None, :], q_all[:-1]])
         dth_v, dv_v = unrotate_increments(dth, dv, q_a_all, q_all)
@@ -447,5 +485,5 @@ def _make_empty_solution() -> NavSolution:
 _EMPTY = _make_empty_solution()
 
 
-__all__ = ["Navigator", "NavSolution", "GimbalSource", "vehicle_attitude",
+__all__ = ["Navigator", "NavSolution", "GimbalSource", "vehicle_attitude", "gimbal_rotations_of",
            "unrotate_increments", "gimbal_interval"]

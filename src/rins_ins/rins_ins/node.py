@@ -11,6 +11,8 @@ Parameters (read-only, declared with descriptors and ranges):
   state the INS is given, as a real one is at start (the orchestrator passes the vehicle's
   true state at t = 0 on a moving vehicle, ``rins_tools.params``); unset (the default),
   the site at rest, level, heading east. All five or none.
+* ``initial_gimbal.rotvec_rad`` (:data:`GIMBAL0_SECTION`): the gimbal's attitude at t = 0
+  when servo settling errors start the joints off zero; unset, gimbal zero.
 
 A bad value: one error line, exit status 2.
 
@@ -31,6 +33,9 @@ KEEP_LAST ``SAMPLE_QUEUE_DEPTH``, VOLATILE):
   base_link, with orientation), ``/rins/ins/error`` (rins_msgs/NavError, once the truth
   for the stamp is known or known to be missing), and ``/diagnostics``
   (diagnostic_msgs/DiagnosticArray, the counters, at most once per simulated second);
+* with ``alignment: gyrocompass``: ``/rins/ins/alignment`` (rins_msgs/Alignment, latched:
+  RELIABLE, TRANSIENT_LOCAL, depth 1), once per alignment, when the truth at its end is
+  known: the aligned attitude, its errors against the truth, the filter's 1-sigma;
 * ``/rins/flow/ack`` (rins_msgs/FlowAck, RELIABLE, depth 1000): the consumer side of the
   flow control: ``stamp_ns = -1, count = 0`` every 0.2 s of wall time until the first
   IMU sample is consumed, then ``stamp_ns`` = the newest consumed IMU stamp and
@@ -88,7 +93,7 @@ from rins_common.ros_params import (
 from rins_common.ros_tf import tf_message, transform_msg
 from rins_common.rotation import IDENTITY, quat_from_rotvec, quat_rotate
 from rins_common.units import DEG, NS
-from rins_msgs.msg import FlowAck, GimbalState, NavError
+from rins_msgs.msg import Alignment, FlowAck, GimbalState, NavError
 
 from . import outputs
 from .config import SECTION, InsConfig
@@ -125,8 +130,20 @@ INITIAL_SECTION = Section("initial", (
         "vector [rad]", kind="vec3", lo=-10.0, hi=10.0),
 ), doc="The INS's initial state (default: the site at rest, level, heading east).")
 
-#: Every parameter of the node (``ins.*`` without prefix, ``site.*``, ``initial.*``).
-PARAMETERS = Section("", SECTION.items + (_site.SECTION, INITIAL_SECTION))
+#: The gimbal's attitude at t = 0 (a node parameter; unset: gimbal zero). Servo settling
+#: errors start the joints off zero (rins_kinematics.servo.start_rotation); the orchestrator
+#: passes it, as the batch engine gives its navigator (``BatchEngine.gimbal0``).
+GIMBAL0_SECTION = Section("initial_gimbal", (
+    Key("rotvec_rad", None, "rot_vehicle_imu at t = 0 as a rotation vector [rad]", kind="vec3",
+        lo=-10.0, hi=10.0),
+), doc="Where the gimbal starts (default: zero).")
+
+#: The node's own initial-state parameters (sections named as their prefixes).
+_INITIAL = (INITIAL_SECTION, GIMBAL0_SECTION)
+
+#: Every parameter of the node (``ins.*`` without prefix, ``site.*``, ``initial.*``,
+#: ``initial_gimbal.*``).
+PARAMETERS = Section("", SECTION.items + (_site.SECTION, INITIAL_SECTION, GIMBAL0_SECTION))
 
 
 def initial_state(values: Mapping[str, Any], prefix: str = "initial") -> NavState | None:
@@ -147,6 +164,13 @@ def initial_state(values: Mapping[str, Any], prefix: str = "initial") -> NavStat
     return NavState(t_ns=0, lat_rad=v["latitude_rad"], lon_rad=v["longitude_rad"],
                     height_m=v["height_m"], vel_n=np.array(v["velocity_enu_m_s"]),
                     rot_n_b=quat_from_rotvec(np.array(v["attitude_rotvec_rad"])))
+
+
+def initial_gimbal(values: Mapping[str, Any], prefix: str = "initial_gimbal") -> np.ndarray:
+    """``rot_vehicle_imu`` (4,) at t = 0 from the ``initial_gimbal.*`` values (gimbal zero,
+    :data:`IDENTITY`, when unset)."""
+    v = parse(GIMBAL0_SECTION, values, prefix)["rotvec_rad"]
+    return IDENTITY if v is None else quat_from_rotvec(np.array(v))
 
 
 def _stamp_ns(header) -> int:
@@ -198,7 +222,7 @@ class InsNode(Node):
                    covariance_model: CovarianceModel | None) -> None:
         values = declare_section(self, SECTION)
         site_values = declare_section(self, _site.SECTION, prefix="site")
-        initial_values = declare_section(self, INITIAL_SECTION, prefix="initial")
+        initial_values, gimbal_values = (declare_section(self, x, prefix=x.name) for x in _INITIAL)
         reject_undeclared(self)
         self.config = InsConfig.from_dict(values, prefix="")
         self.site = _site.Site.from_dict(site_values, prefix="site")
@@ -212,7 +236,7 @@ class InsNode(Node):
             self.create_subscription(String, topics.SCENARIO, self._on_scenario, LATCHED_QOS)
         self.sync = StreamSync(self.config)
         self.truth = TruthBuffer(self.config)
-        self.nav = Navigator(self.site, self.config, vehicle0=self.vehicle0)
+        self.nav = Navigator(self.site, self.config, 0, initial_gimbal(gimbal_values), self.vehicle0)
         self._warm_up()
         self._consumed = 0            # IMU samples consumed (navigated or restart marks)
         self._acked = -1
@@ -228,6 +252,10 @@ class InsNode(Node):
         self._odom_pub = self.create_publisher(Odometry, topics.INS_ODOM, SAMPLE_QOS)
         self._imu_pub = self.create_publisher(Imu, topics.INS_IMU, SAMPLE_QOS)
         self._err_pub = self.create_publisher(NavError, topics.INS_ERROR, SAMPLE_QOS)
+        # the self-alignment's result, once, latched; sent when the truth at its end is in
+        self._align_pub = self.create_publisher(Alignment, topics.INS_ALIGNMENT, LATCHED_QOS)
+        self._alignment_t_ns: int | None = None     # an alignment waiting for its truth
+        self._alignment_sent = False
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, SAMPLE_QOS)
         self._tf_pub = self.create_publisher(TFMessage, topics.TF, TF_QOS)
         # /tf of the estimate at most at ins.tf_rate_hz: on the first output of each period
@@ -429,6 +457,8 @@ class InsNode(Node):
     def _process(self) -> None:
         for seg in self.sync.take():
             if seg.reset:
+                self._resolve_alignment(final=True)   # the old epoch's, if it is waiting
+                self._alignment_sent = False          # a new epoch aligns again
                 self.nav.reset(int(seg.t_ns[0]), seg.rot_vehicle_imu0)
                 self._consumed += 1
                 self._resolve_truth(final=True)   # the old epoch's outputs: now or never
@@ -440,6 +470,8 @@ class InsNode(Node):
             sol = self.nav.update(seg.t_ns, seg.dtheta_b, seg.dv_b, seg.rot_vehicle_imu,
                                   self._height_readings(seg.t_ns[1:]))
             self._publish(sol, seg.status)
+            if self.nav.alignment is not None and not self._alignment_sent:
+                self._alignment_t_ns = int(self.nav.alignment.t_ns)
             self._status |= int(np.bitwise_or.reduce(seg.status[_after(sol, len(seg)):],
                                                      initial=0))
             self._consumed += len(seg)
@@ -511,7 +543,26 @@ class InsNode(Node):
             if t >= self._next_diag_ns:
                 self._publish_diagnostics(t, st)
                 self._next_diag_ns = (t // DIAGNOSTICS_PERIOD_NS + 1) * DIAGNOSTICS_PERIOD_NS
-        self.truth.prune(self._waiting[0][0] if self._waiting else self._last_out_ns)
+        self._resolve_alignment(final)
+        keep = self._waiting[0][0] if self._waiting else self._last_out_ns
+        if self._alignment_t_ns is not None:
+            keep = min(keep, self._alignment_t_ns)
+        self.truth.prune(keep)
+
+    def _resolve_alignment(self, final: bool) -> None:
+        """Publish ``/rins/ins/alignment`` once the truth at the alignment's end is known
+        (with NaN errors if it never comes)."""
+        if self._alignment_t_ns is None:
+            return
+        truth = self.truth.find(self._alignment_t_ns)
+        if truth.state is TruthState.WAIT and not final:
+            return
+        q_true = None if truth.sample is None else truth.sample.rot_n_vehicle
+        report = self.nav.alignment_report(q_true)
+        if report is not None:
+            self._align_pub.publish(fill(Alignment(), outputs.alignment_fields(report)))
+        self._alignment_t_ns = None
+        self._alignment_sent = True
 
     def _publish_diagnostics(self, t: int, status: int) -> None:
         d = outputs.diagnostic_fields(t, f"{self.get_name()}: navigation", self.sync.counters,

@@ -256,6 +256,17 @@ def nav_error_fields(t_ns: int, errors: Mapping[str, Any], status: int,
     return out
 
 
+def alignment_fields(report: Any) -> dict[str, Any]:
+    """``rins_msgs/Alignment`` fields of a :class:`rins_ins.alignment.AlignmentReport`
+    (stamped at the end of the alignment, frame ``map``)."""
+    return {"header": header_fields(report.t_ns, FRAME_NAV),
+            "duration_s": float(report.duration_s), "orientation": _quat(report.rot_n_vehicle),
+            "roll_error_rad": float(report.roll_error_rad),
+            "pitch_error_rad": float(report.pitch_error_rad),
+            "heading_error_rad": float(report.heading_error_rad),
+            "attitude_sigma_rad": [float(x) for x in report.sigma_psi_rad]}
+
+
 def omega_nv_v(lat_rad: ArrayLike, height_m: ArrayLike, vel_n: ArrayLike,
                rot_n_vehicle: ArrayLike, omega_iv_v: ArrayLike) -> NDArray:
     """Vehicle rate relative to ENU in base_link: ``omega_iv_v - C_vn omega_in_n`` [rad/s]."""
@@ -286,7 +297,7 @@ def status_text(status: int) -> str:
 
 
 __all__ = ["Counters", "TruthSample", "nav_errors", "NAN_ERRORS", "fix_fields", "odom_fields",
-           "imu_fields", "nav_error_fields", "diagnostic_fields", "local_enu_m", "omega_nv_v",
+           "imu_fields", "nav_error_fields", "alignment_fields", "diagnostic_fields", "local_enu_m", "omega_nv_v",
            "stamp_fields", "header_fields", "status_text", "COVARIANCE_TYPE_UNKNOWN",
            "COVARIANCE_TYPE_APPROXIMATED", "COVARIANCE_TYPE_DIAGONAL_KNOWN",
            "COVARIANCE_TYPE_KNOWN"] + [n for n in dir() if n.startswith("STATUS_")]

@@ -20,9 +20,14 @@ S12 (``vertical: hold`` sets ``h = height_ref_m``, ``v_U = 0``).
 
 Unlike the geodetic kernel (the Earth model at the position of k-1, bit-identical to the
 paper figures), the Earth model here is taken at mid-interval: the Earth's axis in w at
-k-1 turned back by half the frame's rotation predicted from ``v(k-1)``,
+k-1 turned back by half the frame's rotation, ``omega_ew_w`` that of the last position
+update (the mean velocity of k-2 and k-1; from ``v(k-1)`` at the first sample),
 
     z_w(k-1/2) = z_w(k-1) - (dt / 2) omega_ew_w x z_w(k-1)                      (W4)
+
+and ``sin L = z_w[2] / |z_w|`` (the up axis of w is the ellipsoid's normal): no latitude
+angle, no libm call for the Earth model; the sample's rotations use the series of
+:func:`rins_common.rotation.qrotvec_series_s`.
 
 Turn boundaries (W5): the two-sample coning and sculling terms estimate the rate's
 change from the previous increment; where the gimbal starts or stops a turn its rate
@@ -100,9 +105,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rins_common import earth
-from rins_common.earth import E2, OMEGA_IE, A, normal_gravity_s, principal_radii_s
+from rins_common.earth import E2, OMEGA_IE, A, gravity_of_sin2_s, radii_of_sin_s
 from rins_common.jit import njit
-from rins_common.rotation import dcm_to_quat, qmul_s, qnormalize_s, qrotate_s, qrotvec_s
+from rins_common.rotation import dcm_to_quat, qmul_s, qnormalize_s, qrotate_s, qrotvec_series_s
 
 #: The state the wander kernel carries between calls (a record array of length 1).
 CARRIED_WANDER = np.dtype([
@@ -117,6 +122,8 @@ CARRIED_WANDER = np.dtype([
     ("height_accel", np.float64),       # the height loop's vertical-acceleration estimate (H2)
     ("prev_theta_v", np.float64, (2, 3)),  # the vehicle's rotations of the last two samples
     ("n_theta_v", np.int64),            # in block axes (W6), and how many there are
+    ("prev_transport", np.float64, (3,)),  # omega_ew_w of the last position update (W4)
+    ("has_transport", np.bool_),
 ], align=True)
 
 
@@ -225,26 +232,35 @@ def factored_rotation_s(a0, a1, a2, r0, r1, r2, g0, g1, g2, hist, n_hist, out):
     coning) to ``out`` (3,), updates ``hist`` in place and returns the new count. The
     attitude update is then ``q_nb <- q_nb exp(phi') exp(r_k)``.
     """
-    e0, e1, e2 = a0 - r0, a1 - r1, a2 - r2
-    # theta' = e + r x e / 2 + r x (r x e) / 12 (exact for a constant vehicle rate)
-    c0 = r1 * e2 - r2 * e1
-    c1 = r2 * e0 - r0 * e2
-    c2 = r0 * e1 - r1 * e0
-    t0 = e0 + 0.5 * c0 + (r1 * c2 - r2 * c1) / 12.0
-    t1 = e1 + 0.5 * c1 + (r2 * c0 - r0 * c2) / 12.0
-    t2 = e2 + 0.5 * c2 + (r0 * c1 - r1 * c0) / 12.0
+    p0 = p1 = p2 = 0.0
+    if r0 == 0.0 and r1 == 0.0 and r2 == 0.0 and g0 == 0.0 and g1 == 0.0 and g2 == 0.0:
+        # the gimbal at rest over both samples (most of them): every gimbal term below is
+        # an exact zero, so theta' is the increment and this the plain two-sample coning
+        t0, t1, t2 = a0, a1, a2
+        if n_hist >= 1:
+            p0, p1, p2 = hist[0, 0], hist[0, 1], hist[0, 2]
+    else:
+        e0, e1, e2 = a0 - r0, a1 - r1, a2 - r2
+        # theta' = e + r x e / 2 + r x (r x e) / 12 (exact for a constant vehicle rate)
+        c0 = r1 * e2 - r2 * e1
+        c1 = r2 * e0 - r0 * e2
+        c2 = r0 * e1 - r1 * e0
+        t0 = e0 + 0.5 * c0 + (r1 * c2 - r2 * c1) / 12.0
+        t1 = e1 + 0.5 * c1 + (r2 * c0 - r0 * c2) / 12.0
+        t2 = e2 + 0.5 * c2 + (r0 * c1 - r1 * c0) / 12.0
+        if n_hist >= 1:
+            p0, p1, p2 = _rot_back(g0, g1, g2, hist[0])   # theta'_{k-1} in b(k-1) axes
+            d0, d1, d2 = (t0 - p0) / 12.0, (t1 - p1) / 12.0, (t2 - p2) / 12.0
+            if n_hist >= 2:
+                q0, q1, q2 = _rot_back(g0, g1, g2, hist[1])   # theta'_{k-2} in b(k-1) axes
+                d0 += (t0 - 2.0 * p0 + q0) / 24.0
+                d1 += (t1 - 2.0 * p1 + q1) / 24.0
+                d2 += (t2 - 2.0 * p2 + q2) / 24.0
+            # the vehicle rate's change (alpha T^2, jerk T^3) seen by the turning block
+            t0 += r1 * d2 - r2 * d1
+            t1 += r2 * d0 - r0 * d2
+            t2 += r0 * d1 - r1 * d0
     if n_hist >= 1:
-        p0, p1, p2 = _rot_back(g0, g1, g2, hist[0])   # theta'_{k-1} in b(k-1) axes
-        d0, d1, d2 = (t0 - p0) / 12.0, (t1 - p1) / 12.0, (t2 - p2) / 12.0
-        if n_hist >= 2:
-            q0, q1, q2 = _rot_back(g0, g1, g2, hist[1])   # theta'_{k-2} in b(k-1) axes
-            d0 += (t0 - 2.0 * p0 + q0) / 24.0
-            d1 += (t1 - 2.0 * p1 + q1) / 24.0
-            d2 += (t2 - 2.0 * p2 + q2) / 24.0
-        # the vehicle rate's change (alpha T^2, jerk T^3) seen by the turning block
-        t0 += r1 * d2 - r2 * d1
-        t1 += r2 * d0 - r0 * d2
-        t2 += r0 * d1 - r1 * d0
         out[0] = t0 + (p1 * t2 - p2 * t1) / 12.0
         out[1] = t1 + (p2 * t0 - p0 * t2) / 12.0
         out[2] = t2 + (p0 * t1 - p1 * t0) / 12.0
@@ -256,10 +272,22 @@ def factored_rotation_s(a0, a1, a2, r0, r1, r2, g0, g1, g2, hist, n_hist, out):
 
 
 @njit
+def _curvature_k(z2, rm_h, rn_h):
+    """``k`` of (W3) for the Earth's axis' up component ``z2`` (sin L)."""
+    w2 = 1.0 - E2 * z2 * z2
+    return A * E2 / (w2 * np.sqrt(w2) * rm_h * rn_h)
+
+
+@njit
 def _transport(z0, z1, z2, rm_h, rn_h, vx, vy, out):
     """omega_ew_w (W2, W3) for the Earth's axis ``z`` in w and the velocity (vx, vy)."""
-    w2 = 1.0 - E2 * z2 * z2
-    k = A * E2 / (w2 * np.sqrt(w2) * rm_h * rn_h)
+    _transport_k(z0, z1, _curvature_k(z2, rm_h, rn_h), rn_h, vx, vy, out)
+
+
+@njit
+def _transport_k(z0, z1, k, rn_h, vx, vy, out):
+    """:func:`_transport` with (W3)'s ``k`` given (one evaluation serves both of a
+    sample's transport rates)."""
     zv = z0 * vx + z1 * vy
     kx = vx / rn_h + k * zv * z0
     ky = vy / rn_h + k * zv * z1
@@ -313,6 +341,9 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
     zw = np.empty(3)
     tr = np.empty(3)
     qc = np.empty(4)
+    tr_prev = np.empty(3)
+    tr_prev[:] = st["prev_transport"]
+    has_tr = st["has_transport"]
     qe_old = np.empty(4)
     q_old = np.empty(4)
     geo = np.empty(3)
@@ -329,19 +360,28 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
         # Earth model at mid-interval (W4): the Earth's axis in w at k-1, turned back by
         # half the frame's rotation predicted from v(k-1)
         qc[0], qc[1], qc[2], qc[3] = -qe[0], -qe[1], -qe[2], qe[3]
+        # (the up axis of w is the ellipsoid's normal: sin L is the axis' up component
+        # over its length, no latitude angle needed)
         qrotate_s(qc, 0.0, 0.0, 1.0, rv)
-        lat = np.arctan2(rv[2], np.sqrt(rv[0] * rv[0] + rv[1] * rv[1]))
-        rm_h, rn_h = principal_radii_s(lat, h)
-        _transport(rv[0], rv[1], rv[2], rm_h, rn_h, vx, vy, tr)
+        if has_tr:
+            # the frame's rate of the last position update (mean velocity of k-2, k-1):
+            # it differs from the rate at k-1 by d(omega)/dt dt / 2, which moves z_w(k-1/2)
+            # by (d omega / dt) dt^2 / 4 (3e-13 rad in a 15 kn turn at 100 Hz)
+            tr[0], tr[1], tr[2] = tr_prev[0], tr_prev[1], tr_prev[2]
+        else:
+            sl = rv[2] / np.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
+            rm_h, rn_h = radii_of_sin_s(sl, h)
+            _transport(rv[0], rv[1], rv[2], rm_h, rn_h, vx, vy, tr)
         hdt = 0.5 * dt
         zw[0] = rv[0] - hdt * (tr[1] * rv[2] - tr[2] * rv[1])
         zw[1] = rv[1] - hdt * (tr[2] * rv[0] - tr[0] * rv[2])
         zw[2] = rv[2] - hdt * (tr[0] * rv[1] - tr[1] * rv[0])
-        lat = np.arctan2(zw[2], np.sqrt(zw[0] * zw[0] + zw[1] * zw[1]))
-        rm_h, rn_h = principal_radii_s(lat, h)
-        g = normal_gravity_s(lat, h)
+        sl = zw[2] / np.sqrt(zw[0] * zw[0] + zw[1] * zw[1] + zw[2] * zw[2])
+        rm_h, rn_h = radii_of_sin_s(sl, h)
+        g = gravity_of_sin2_s(sl * sl, h)
         wie0, wie1, wie2 = OMEGA_IE * zw[0], OMEGA_IE * zw[1], OMEGA_IE * zw[2]
-        _transport(zw[0], zw[1], zw[2], rm_h, rn_h, vx, vy, tr)
+        k_w = _curvature_k(zw[2], rm_h, rn_h)
+        _transport_k(zw[0], zw[1], k_w, rn_h, vx, vy, tr)
         wen0, wen1 = tr[0], tr[1]
         z0 = (wie0 + wen0) * dt
         z1 = (wie1 + wen1) * dt
@@ -383,14 +423,17 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
         vz1 = vz + f2 - (w0 * vy - w1 * vx) * dt - g * dt - acc_est * dt
         # attitude (S5; W6: q exp(phi') exp(r))
         if use_gimbal:
-            qrotvec_s(phv[0], phv[1], phv[2], qa)
-            qmul_s(q, qa, qc)
-            qrotvec_s(r0, r1, r2, qa)
-            qmul_s(qc, qa, qt)
+            qrotvec_series_s(phv[0], phv[1], phv[2], qa)
+            if r0 == 0.0 and r1 == 0.0 and r2 == 0.0:
+                qmul_s(q, qa, qt)           # exp(0) = 1: the same product, to the bit
+            else:
+                qmul_s(q, qa, qc)
+                qrotvec_series_s(r0, r1, r2, qa)
+                qmul_s(qc, qa, qt)
         else:
-            qrotvec_s(ph0, ph1, ph2, qa)
+            qrotvec_series_s(ph0, ph1, ph2, qa)
             qmul_s(q, qa, qt)
-        qrotvec_s(-z0, -z1, -z2, qb)
+        qrotvec_series_s(-z0, -z1, -z2, qb)
         for i in range(4):
             qe_old[i] = qe[i]
             q_old[i] = q[i]
@@ -401,8 +444,10 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
         if hold:
             vz1 = 0.0
         # position: the frame turns at omega_ew of the mean velocity (S10-S11)
-        _transport(zw[0], zw[1], zw[2], rm_h, rn_h, 0.5 * (vx + vx1), 0.5 * (vy + vy1), tr)
-        qrotvec_s(tr[0] * dt, tr[1] * dt, 0.0, qa)
+        _transport_k(zw[0], zw[1], k_w, rn_h, 0.5 * (vx + vx1), 0.5 * (vy + vy1), tr)
+        tr_prev[0], tr_prev[1], tr_prev[2] = tr[0], tr[1], tr[2]
+        has_tr = True
+        qrotvec_series_s(tr[0] * dt, tr[1] * dt, 0.0, qa)
         qmul_s(qe_old, qa, qe)
         qnormalize_s(qe)
         if hold:
@@ -463,6 +508,8 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
     st["height_accel"] = acc_est
     st["prev_theta_v"][:, :] = th_hist
     st["n_theta_v"] = n_th
+    st["prev_transport"][:] = tr_prev
+    st["has_transport"] = has_tr
     return n_written
 
 

@@ -18,6 +18,10 @@ it is interpolated once per *block* and integrated exactly:
   evaluation per sample stamp. The constant part ``c_0`` is kept apart so that the
   subtraction of two antiderivative values cancels only the variation of the integrand,
   not gravity.
+* a stamp on the 1 ms grid (:data:`GRID_NS`) of a whole block takes ``H`` from a table
+  of ``T_k`` at the grid's points (:func:`grid_table`): a fixed-order dot product of the
+  coefficients, about three times cheaper than the recurrence, and, being a function of
+  the stamp alone, the same for any chunk of stamps.
 
 Error bound (chooses ``n`` and ``L``)
 -------------------------------------
@@ -45,12 +49,17 @@ from rins_common.units import NS
 #: Candidate block lengths [ns] (the cheapest one that meets the bound is used).
 BLOCK_NS_CANDIDATES: tuple[int, ...] = (62_500_000, 125_000_000, 250_000_000, 500_000_000,
                                         1_000_000_000, 2_000_000_000, 4_000_000_000)
+#: Spacing of the grid of :func:`grid_table` [ns]: stamps on a 1 ms grid (every rate that
+#: divides 1000 Hz) read ``H`` from the table; a pure function of the stamp, so any chunk
+#: of stamps gets the same numbers.
+GRID_NS: int = 1_000_000
 #: Highest interpolation degree considered.
 MAX_DEGREE: int = 64
-#: Relative cost of one integrand evaluation and of one Clenshaw step per stamp at
-#: 100 Hz (measured on the kernels: ~1 us per trajectory node, ~5 ns per degree and stamp).
+#: Relative cost of one integrand evaluation and of one degree of the antiderivative per
+#: stamp at 100 Hz (measured on the kernels: ~0.5 us per node for the trajectory, the
+#: gimbal and the transform; ~4 ns per degree and stamp).
 COST_EVAL: float = 1.0
-COST_STAMP_DEGREE: float = 100.0 * 0.005
+COST_STAMP_DEGREE: float = 100.0 * 0.004 / 0.5
 
 
 def chebyshev_points(n: int) -> NDArray:
@@ -214,14 +223,57 @@ def clenshaw6(c, x, out):
     out[5] = c[0, 5] + x * a5 - z5
 
 
+def grid_table(block_ns: int, step_ns: int, n_coef: int) -> NDArray:
+    """``T_k(x_m)`` (M + 1, n_coef) at the points ``x_m = 2 m / M - 1`` of a block of
+    ``block_ns`` cut into ``M = block_ns / step_ns`` steps; (0, n_coef) when ``step_ns``
+    does not divide the block (then every stamp takes the recurrence)."""
+    if step_ns <= 0 or block_ns % step_ns:
+        return np.zeros((0, n_coef))
+    m = block_ns // step_ns
+    x = (np.arange(m + 1) * step_ns) / NS / (0.5 * block_ns / NS) - 1.0
+    tk = np.empty((m + 1, n_coef))
+    tk[:, 0] = 1.0
+    if n_coef > 1:
+        tk[:, 1] = x
+    for k in range(2, n_coef):
+        tk[:, k] = 2.0 * x * tk[:, k - 1] - tk[:, k - 2]
+    return tk
+
+
 @njit
-def sample_integrals(t, edges, mean, anti, total, out):
+def _antiderivative_at(anti, j, s, e0, e1, block_ns, step_ns, tk, out):
+    """``H`` of block ``j`` (``anti[j]`` (K, 6)) at the stamp ``s`` of the block
+    ``[e0, e1]``: from the grid table ``tk`` when the block is whole and ``s`` on its
+    grid, else by :func:`clenshaw6`."""
+    off = s - e0
+    if tk.shape[0] > 0 and e1 - e0 == block_ns and off % step_ns == 0:
+        row = off // step_ns
+        h0 = h1 = h2 = h3 = h4 = h5 = 0.0
+        for k in range(anti.shape[1]):
+            w = tk[row, k]
+            h0 += w * anti[j, k, 0]
+            h1 += w * anti[j, k, 1]
+            h2 += w * anti[j, k, 2]
+            h3 += w * anti[j, k, 3]
+            h4 += w * anti[j, k, 4]
+            h5 += w * anti[j, k, 5]
+        out[0], out[1], out[2], out[3], out[4], out[5] = h0, h1, h2, h3, h4, h5
+    else:
+        half = 0.5 * (e1 - e0) / NS
+        clenshaw6(anti[j], off / NS / half - 1.0, out)
+
+
+@njit
+def sample_integrals(t, edges, mean, anti, total, out, block_ns, step_ns, tk):
     """Integrals over ``[t[i], t[i+1]]`` of the blockwise interpolants (module doc).
 
     ``edges`` (B+1,) int64 block edges covering ``t``; per block ``mean`` (B, 6) = ``c_0``,
     ``anti`` (B, K, 6) antiderivative coefficients, ``total`` (B, 6) the block's integral.
     Writes ``out`` (N, 6). The antiderivative value at a stamp inside a block is evaluated
-    once and reused by the next sample (the same number as evaluating it again).
+    once and reused by the next sample (the same number as evaluating it again). ``tk`` =
+    :func:`grid_table` of ``(block_ns, step_ns, K)``: where the stamp is on the grid of a
+    whole block it is read from the table (:func:`_antiderivative_at`); a (0, K) ``tk``
+    takes the recurrence everywhere.
     """
     nb = edges.shape[0] - 1
     nr = mean.shape[1]
@@ -250,8 +302,8 @@ def sample_integrals(t, edges, mean, anti, total, out):
                     for r in range(nr):
                         h0[r] = 0.0
                 elif not cached:
-                    clenshaw6(anti[j], (s - e0) / NS / half - 1.0, h0)
-                clenshaw6(anti[j], (end - e0) / NS / half - 1.0, h1)
+                    _antiderivative_at(anti, j, s, e0, e1, block_ns, step_ns, tk, h0)
+                _antiderivative_at(anti, j, end, e0, e1, block_ns, step_ns, tk, h1)
                 dt = (end - s) / NS
                 for r in range(nr):
                     out[i, r] += mean[j, r] * dt + half * (h1[r] - h0[r])
@@ -287,5 +339,5 @@ def left_values(t, edges, coef, out):
 
 __all__ = ["chebyshev_points", "values_to_coefficients", "interpolation_bound",
            "choose_degree", "block_edges", "antiderivative", "transform", "clenshaw",
-           "clenshaw6", "sample_integrals",
+           "clenshaw6", "sample_integrals", "grid_table", "GRID_NS",
            "left_values", "BLOCK_NS_CANDIDATES", "MAX_DEGREE"]

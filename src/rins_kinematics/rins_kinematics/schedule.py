@@ -150,6 +150,12 @@ class Pieces:
     ``rot_vehicle_imu = R(axis_v, theta) * q_turn0 * R(e_z, inner_ratio * theta)``; the
     turn has no fixed axis in IMU axes and ``axis_i`` is NaN there (an integrator that
     assumes a fixed axis then fails loudly instead of silently).
+
+    Servo rate ripple (:mod:`rins_kinematics.servo`; zero in every compiled schedule):
+    the turn angle carries ``- ripple_amp cos(ripple_freq tau + ripple_phase)`` in
+    addition (its constant part ``ripple_amp cos(phase at the turn start)`` is in
+    ``theta0``), so the rate carries ``ripple_amp ripple_freq sin(...)``; a piece with
+    ``ripple_amp == 0`` is the polynomial alone, bit for bit.
     """
 
     start_ns: NDArray   # (P,) int64, offset within the cycle
@@ -167,6 +173,9 @@ class Pieces:
     joint_sign: NDArray  # (P,) +1/-1: d(joint angle)/d(theta)
     joints0: NDArray    # (P, 2) outer, inner joint angles at the start of the turn [rad]
     inner_ratio: NDArray  # (P,) d(inner joint)/d(theta) of a simultaneous turn, else 0
+    ripple_amp: NDArray   # (P,) rad, amplitude of the servo's angle ripple (else 0)
+    ripple_freq: NDArray  # (P,) rad/s, its angular frequency
+    ripple_phase: NDArray  # (P,) rad, its phase at the piece start
 
 
 @dataclass(frozen=True)
@@ -339,6 +348,14 @@ class Schedule:
         tau = np.asarray(tau_s, dtype=float)
         theta = p.theta0[idx] + p.rate0[idx] * tau + 0.5 * p.accel[idx] * tau * tau
         rate = p.rate0[idx] + p.accel[idx] * tau
+        amp = p.ripple_amp[idx]
+        rip = amp != 0.0
+        if np.any(rip):     # the servo's rate ripple (rins_kinematics.servo)
+            theta, rate = np.array(theta, dtype=float), np.array(rate, dtype=float)
+            i, tr = np.broadcast_to(idx, rip.shape)[rip], np.broadcast_to(tau, rip.shape)[rip]
+            arg = p.ripple_freq[i] * tr + p.ripple_phase[i]
+            theta[rip] -= amp[rip] * np.cos(arg)
+            rate[rip] += amp[rip] * p.ripple_freq[i] * np.sin(arg)
         q = quat_mul(quat_from_axis_angle(p.axis_v[idx], theta), p.q_turn0[idx])
         two = p.inner_ratio[idx] != 0.0
         if np.any(two):     # simultaneous inner turn, right of the reference attitude
@@ -411,10 +428,36 @@ class Schedule:
             p = self.pieces
             k = i0[same]
             dtau = (t1[same] - t0[same]) / NS
-            # theta(tau1) - theta(tau0) = dtau (rate0 + accel (tau0 + tau1) / 2)
-            dtheta = dtau * (p.rate0[k] + 0.5 * p.accel[k] * (tau0[same] + tau1[same]))
+            dtheta = self.turn_increment(k, tau0[same], dtau)
             q[same] = quat_from_axis_angle(p.axis_i[k], dtheta)
         return q
+
+    def turn_increment(self, idx: ArrayLike, tau_s: ArrayLike, dtau_s: ArrayLike) -> NDArray:
+        """``theta(tau + dtau) - theta(tau)`` in pieces ``idx`` [rad], formed from the time
+        difference (no cancellation of two large angles).
+
+        Parameters
+        ----------
+        idx : (N,) int
+            Piece of each interval (both ends inside it).
+        tau_s, dtau_s : (N,) float
+            Start of each interval in its piece and its length [s].
+        """
+        p = self.pieces
+        idx = np.asarray(idx)
+        tau = np.asarray(tau_s, dtype=float)
+        dtau = np.asarray(dtau_s, dtype=float)
+        # polynomial: dtau (rate0 + accel (tau0 + tau1) / 2)
+        dtheta = dtau * (p.rate0[idx] + 0.5 * p.accel[idx] * (tau + (tau + dtau)))
+        rip = p.ripple_amp[idx] != 0.0
+        if np.any(rip):
+            # -A (cos(w tau1 + ph) - cos(w tau0 + ph)) = 2 A sin(mid) sin(w dtau / 2)
+            i, t0, dt = idx[rip], tau[rip], dtau[rip]
+            w = p.ripple_freq[i]
+            mid = w * (t0 + 0.5 * dt) + p.ripple_phase[i]
+            dtheta = np.array(dtheta, dtype=float)
+            dtheta[rip] += 2.0 * p.ripple_amp[i] * np.sin(mid) * np.sin(0.5 * w * dt)
+        return dtheta
 
     def breakpoints(self, t0_ns: int, t1_ns: int) -> NDArray:
         """Absolute piece boundaries strictly inside ``(t0_ns, t1_ns)`` (sorted int64).
@@ -530,7 +573,7 @@ def _compile(steps: Sequence[Step], where: str):
         rows.append(dict(start_ns=0, end_ns=0, step=0, phase=PHASE_STOP, step_start_ns=0,
                          axis_v=AXES["z"], axis_i=AXES["z"], q_turn0=q, theta0=0.0,
                          rate0=0.0, accel=0.0, joint=INNER, joint_sign=1.0,
-                         joints0=joints.copy(), inner_ratio=0.0))
+                         joints0=joints.copy(), inner_ratio=0.0, **NO_RIPPLE))
     for i, s in enumerate(steps):
         axis = _parse_axis(s.axis, f"{where}: steps[{i}].axis")
         if s.angle_deg < 0:  # a negative angle reverses the sense of the axis
@@ -546,7 +589,7 @@ def _compile(steps: Sequence[Step], where: str):
         stop_ns = _ns(s.stop_s)
         if stop_ns > 0:
             rows.append(dict(step, start_ns=t, end_ns=t + stop_ns, phase=PHASE_STOP,
-                             theta0=0.0, rate0=0.0, accel=0.0, inner_ratio=0.0))
+                             theta0=0.0, rate0=0.0, accel=0.0, inner_ratio=0.0, **NO_RIPPLE))
         t += stop_ns
         if ratio:    # a simultaneous turn has no fixed axis in IMU axes
             step["axis_i"] = np.full(3, np.nan)
@@ -555,7 +598,7 @@ def _compile(steps: Sequence[Step], where: str):
         theta = 0.0
         for sub_ns, r0, a in subs:
             rows.append(dict(step, start_ns=t, end_ns=t + sub_ns, phase=PHASE_TURN,
-                             theta0=theta, rate0=r0, accel=a, inner_ratio=ratio))
+                             theta0=theta, rate0=r0, accel=a, inner_ratio=ratio, **NO_RIPPLE))
             tau = sub_ns / NS
             theta = theta + r0 * tau + 0.5 * a * tau * tau
             t += sub_ns
@@ -575,6 +618,9 @@ def _compile(steps: Sequence[Step], where: str):
             f"inner={joints[1] / DEG:g} deg (allowed: each joint a multiple of 360 deg)")
     return _pieces(rows), t, q, joints
 
+
+#: The ripple columns of a compiled piece (:mod:`rins_kinematics.servo` sets them).
+NO_RIPPLE: dict[str, float] = {"ripple_amp": 0.0, "ripple_freq": 0.0, "ripple_phase": 0.0}
 
 #: dtype of each :class:`Pieces` column that is not float.
 _PIECE_INT = ("start_ns", "end_ns", "step", "phase", "step_start_ns", "joint")

@@ -34,10 +34,14 @@ so the integral needs only ``Ic = int cos(theta) dtau`` and ``Is = int sin(theta
   on ``theta`` from ``eval_pieces`` at the nodes; ``theta`` is quadratic in time,
   the integrand entire, and 16 nodes per panel of at most 0.5 rad of turn angle
   give an error below 1e-30 relative (the remainder term is
-  ``(dtheta)^32 / 32!``-small).
+  ``(dtheta)^32 / 32!``-small);
+* turns with the servo's rate ripple (:mod:`rins_kinematics.servo`): the same
+  Gauss-Legendre panels, also at most 1 rad of ripple phase each (``theta`` is a
+  polynomial plus ``A cos(w tau + phi)``, still entire).
 
 The gimbal's own rate ``omega_vi_i = (q0* a) rate(tau)`` has a rate linear in
-time, so its integral is exactly ``(q0* a) rate(tau_mid) T``.
+time, so its integral is exactly ``(q0* a) rate(tau_mid) T``; with the ripple it is
+``(q0* a) (theta(tau_b) - theta(tau_a))`` (:meth:`Schedule.turn_increment`).
 
 Lever arm (``imu.lever_arm_m``, zero by default: the paper's IMU sits at the rotation
 centre): accelerometers offset by ``r`` (block axes) from the rotation centre feel, in
@@ -67,7 +71,7 @@ static vehicle keeps the closed forms above (:class:`Truth`), bit for bit.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -87,6 +91,8 @@ from rins_kinematics.schedule import PHASE_TURN, Schedule
 GL_NODES: int = 16
 #: Largest turn angle covered by one Gauss-Legendre panel [rad].
 GL_PANEL_RAD: float = 0.5
+#: Largest phase of the servo's rate ripple covered by one panel [rad].
+GL_PANEL_RIPPLE_RAD: float = 1.0
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(GL_NODES)
 
@@ -177,7 +183,9 @@ class Truth:
         a = p.axis_v                                           # (P, 3) unit turn axes (vehicle)
         self._axis_i = np.asarray(p.axis_i, dtype=float)       # turn axis in IMU axes (constant)
         self._is_turn = np.asarray(p.phase) == PHASE_TURN
-        self._accel = np.asarray(p.accel, dtype=float) != 0.0
+        self._ripple = np.asarray(p.ripple_amp, dtype=float) != 0.0
+        # Gauss-Legendre rows: acceleration-limited turns and rippling ones
+        self._accel = (np.asarray(p.accel, dtype=float) != 0.0) | self._ripple
         # (P, 4, 3): rows multiply T, Ic, Is and the gimbal angle increment
         self._cw = self._coefficients(q0_inv, a, earth_rate_vehicle(site), self._axis_i)
         self._cf = self._coefficients(q0_inv, a, specific_force_vehicle(site),
@@ -272,8 +280,9 @@ class Truth:
         if int(t[-1]) != 2 * c:
             return False
         # the runs of a Monte Carlo study share their truth: one table per process
-        key = (type(self).__qualname__, self.schedule.to_yaml(), self._cw.tobytes(),
-               self._cf.tobytes(), self.lever_arm_m.tobytes(), float(rate_hz))
+        key = (type(self).__qualname__, self.schedule.to_yaml(), _pieces_bytes(self.schedule),
+               self._cw.tobytes(), self._cf.tobytes(), self.lever_arm_m.tobytes(),
+               float(rate_hz))
         self._table = _TABLES.get(key)
         if self._table is None:
             dth, dv = self._direct(t)
@@ -365,6 +374,10 @@ class Truth:
             ic[turn] = ict
             is_[turn] = ist
             gimbal[turn] = rate_mid * Tt      # exact: the rate is linear in time
+            rip = np.nonzero(self._ripple[it])[0]
+            if len(rip):                      # not with the servo's ripple
+                gimbal[turn[rip]] = self.schedule.turn_increment(it[rip], tau_a[turn][rip],
+                                                                 Tt[rip])
         dth = np.empty((len(T), 3))
         dv = np.empty((len(T), 3))
         _combine(idx, T, ic, is_, gimbal, self._cw, self._cf, dth, dv)
@@ -379,7 +392,9 @@ class Truth:
         With ``omega = a_i rate(tau)`` (fixed axis in the block, rate linear in time):
         centripetal ``a_i x (a_i x r) int rate^2``, tangential ``accel (a_i x r) T`` and
         Coriolis ``2 (int rate omega_ie_b dtau) x (a_i x r)``, where ``rate dtau =
-        dtheta`` makes the last integral exact for any profile.
+        dtheta`` makes the last integral exact for any profile. Rows with the servo's
+        ripple (rate not linear): ``int rate^2`` by Gauss-Legendre, the tangential term
+        ``(rate_b - rate_a) (a_i x r)`` and ``dtheta`` from :meth:`Schedule.turn_increment`.
         """
         r = self.lever_arm_m
         a_i = self._axis_i[idx]
@@ -389,8 +404,19 @@ class Truth:
         dtheta = rate_mid * T                                  # exact (linear rate)
         a_x_r = np.cross(a_i, r)
         int_rate2 = T * (rate_mid * rate_mid + (accel * T) ** 2 / 12.0)
+        d_rate = accel * T
+        rip = np.nonzero(self._ripple[idx])[0]
+        if len(rip):
+            dtheta = dtheta.copy()
+            dtheta[rip] = self.schedule.turn_increment(idx[rip], tau_a[rip], T[rip])
+            tau, w, ii = self._gl_nodes(idx[rip], tau_a[rip], T[rip])
+            _, rate, _ = self.schedule.eval_pieces(ii, tau)
+            int_rate2[rip] = T[rip] * np.sum(rate * rate * w, axis=1)
+            _, rate_a, _ = self.schedule.eval_pieces(idx[rip], tau_a[rip])
+            _, rate_b, _ = self.schedule.eval_pieces(idx[rip], tau_a[rip] + T[rip])
+            d_rate[rip] = rate_b - rate_a
         centripetal = np.cross(a_i, a_x_r) * int_rate2[:, None]
-        tangential = a_x_r * (accel * T)[:, None]
+        tangential = a_x_r * d_rate[:, None]
         # int cos(theta) dtheta and int sin(theta) dtheta, well conditioned
         mean = 0.5 * (theta_a + theta_b)
         half = np.sin(0.5 * dtheta)
@@ -403,22 +429,32 @@ class Truth:
     def _gauss_legendre(self, idx: NDArray, tau_a: NDArray, T: NDArray
                         ) -> tuple[NDArray, NDArray]:
         """``int cos(theta)``, ``int sin(theta)`` over ``[tau_a, tau_a + T]`` per piece."""
-        _, rate_a, _ = self.schedule.eval_pieces(idx, tau_a)
-        _, rate_b, _ = self.schedule.eval_pieces(idx, tau_a + T)
-        sweep = np.max(np.maximum(np.abs(rate_a), np.abs(rate_b)) * T)
-        panels = max(1, int(np.ceil(sweep / GL_PANEL_RAD)))
-        # node offsets within [0, 1] for `panels` equal panels, and their weights
-        edges = np.arange(panels)[:, None]
-        u = ((edges + 0.5 * (_GL_X[None, :] + 1.0)) / panels).ravel()
-        w = np.tile(_GL_W, panels) / (2.0 * panels)
-        tau = tau_a[:, None] + T[:, None] * u[None, :]
-        theta, _, _ = self.schedule.eval_pieces(np.repeat(idx, len(u)).reshape(tau.shape), tau)
+        tau, w, ii = self._gl_nodes(idx, tau_a, T)
+        theta, _, _ = self.schedule.eval_pieces(ii, tau)
         # a row-wise sum, not a matrix product: BLAS rounds a row differently by where it
         # falls in the batch, and each row's increment must not depend on its neighbours
         # (chunking, the cycle table)
         ic = T * np.sum(np.cos(theta) * w, axis=1)
         is_ = T * np.sum(np.sin(theta) * w, axis=1)
         return ic, is_
+
+    def _gl_nodes(self, idx: NDArray, tau_a: NDArray, T: NDArray
+                  ) -> tuple[NDArray, NDArray, NDArray]:
+        """Composite Gauss-Legendre nodes ``tau`` (K, Q) [s] over ``[tau_a, tau_a + T]``,
+        their weights (Q,) on [0, 1] and the piece of each node (K, Q)."""
+        _, rate_a, _ = self.schedule.eval_pieces(idx, tau_a)
+        _, rate_b, _ = self.schedule.eval_pieces(idx, tau_a + T)
+        p = self.schedule.pieces
+        rip = p.ripple_amp[idx] * p.ripple_freq[idx]       # ripple rate amplitude (0: none)
+        sweep = np.max((np.maximum(np.abs(rate_a), np.abs(rate_b)) + 2.0 * rip) * T)
+        panels = max(1, int(np.ceil(sweep / GL_PANEL_RAD)),
+                     int(np.ceil(np.max(p.ripple_freq[idx] * T) / GL_PANEL_RIPPLE_RAD)))
+        # node offsets within [0, 1] for `panels` equal panels, and their weights
+        edges = np.arange(panels)[:, None]
+        u = ((edges + 0.5 * (_GL_X[None, :] + 1.0)) / panels).ravel()
+        w = np.tile(_GL_W, panels) / (2.0 * panels)
+        tau = tau_a[:, None] + T[:, None] * u[None, :]
+        return tau, w, np.repeat(idx, len(u)).reshape(tau.shape)
 
 
 @dataclass(frozen=True)
@@ -453,6 +489,13 @@ _TABLES_KEPT = 4
 #: Rows a table repeats past its cycle: a batch chunk (2^17 samples) starting anywhere in
 #: the cycle is then one slice of them [samples].
 _TABLE_SPILL_ROWS = 1 << 17
+
+
+def _pieces_bytes(schedule: Schedule) -> bytes:
+    """Every column of the schedule's pieces as bytes (a cache key: a servo or geometry
+    schedule has the nominal steps but other pieces)."""
+    p = schedule.pieces
+    return b"".join(np.ascontiguousarray(getattr(p, f.name)).tobytes() for f in fields(p))
 
 
 def _cyclic_rows(a: NDArray, j0: int, m: int) -> NDArray:
@@ -624,12 +667,16 @@ class VehicleTruth:
         self._gimbal = (np.ascontiguousarray(p.axis_v, dtype=float),
                         np.ascontiguousarray(quat_to_dcm(p.q_turn0)),
                         *(np.ascontiguousarray(a, dtype=float)
-                          for a in (p.theta0, p.rate0, p.accel, p.inner_ratio)))
+                          for a in (p.theta0, p.rate0, p.accel, p.inner_ratio, p.ripple_amp,
+                                    p.ripple_freq, p.ripple_phase)))
         dur = (p.end_ns - p.start_ns) / NS
         spin = 1.0 + np.abs(p.inner_ratio)
         self._gimbal_rate = float(np.max(spin * (np.abs(p.rate0) + np.abs(p.accel) * dur),
                                          initial=0.0))
         self._gimbal_accel = float(np.max(spin * np.abs(p.accel), initial=0.0))
+        # the servo's ripple A cos(w tau + phi): |Im| <= A sinh(w y), rate A w cosh(w y)
+        self._ripple_amp = float(np.max(np.abs(p.ripple_amp), initial=0.0))
+        self._ripple_freq = float(np.max(np.abs(p.ripple_freq), initial=0.0))
         bw, bf = self.strip_bounds()
         try:
             self.block_ns, self.degree = cheb.choose_degree((bw, bf), (VEHICLE_TOL_RAD_S,
@@ -641,6 +688,8 @@ class VehicleTruth:
                             f"{cheb.MAX_DEGREE} meets the bound); allowed: longer periods or "
                             "smaller amplitudes") from None
         self._x = cheb.chebyshev_points(self.degree)
+        # T_k on the 1 ms grid of a block, for the antiderivative at the sample stamps
+        self._grid = cheb.grid_table(self.block_ns, cheb.GRID_NS, self.degree + 2)
         self._v2c = cheb.values_to_coefficients(self.degree)
 
     def strip_bounds(self):
@@ -653,14 +702,19 @@ class VehicleTruth:
         """
         r = float(np.linalg.norm(self.lever_arm_m))
 
+        a, w = self._ripple_amp, self._ripple_freq
+
+        def growth(y):
+            return np.exp(self._gimbal_rate * y + (a * np.sinh(w * y) if a else 0.0))
+
         def bw(y):
             _, mw, _ = self.vehicle.strip_bound(y)
-            return np.exp(self._gimbal_rate * y) * (mw + self._gimbal_rate
-                                                    + self._gimbal_accel * y)
+            ripple = a * w * np.cosh(w * y) if a else 0.0
+            return growth(y) * (mw + self._gimbal_rate + self._gimbal_accel * y + ripple)
 
         def bf(y):
             _, _, mf = self.vehicle.strip_bound(y)
-            return np.exp(self._gimbal_rate * y) * mf + r * bw(y) ** 2
+            return growth(y) * mf + r * bw(y) ** 2
 
         return bw, bf
 
@@ -686,7 +740,7 @@ class VehicleTruth:
         total = mean * (2.0 * half) + half * h1
         out = np.empty((len(t) - 1, 6))
         cheb.sample_integrals(t, edges, mean, np.ascontiguousarray(anti.transpose(0, 2, 1)),
-                              total, out)
+                              total, out, self.block_ns, cheb.GRID_NS, self._grid)
         dth, dv = out[:, :3], out[:, 3:]
         if self._lever:
             w = np.empty((len(t), 3))
@@ -701,7 +755,7 @@ class VehicleTruth:
         offs = half[:, None] * (1.0 + self._x[None, :])         # (B, n+1) s from block start
         _, idx, tau_a = self.schedule.locate(start)
         seg = self.vehicle.segment_index(start)[:, None]         # the block's own segment
-        w_iv_v, f_v = self.vehicle.rates_forces((start / NS)[:, None] + offs, seg)
+        w_iv_v, f_v = self.vehicle.rates_forces_blocks(start / NS, half, self._x, seg)
         vals = np.empty((len(start), 6, len(self._x)))
         _compose_gimbal(idx, tau_a[:, None] + offs, w_iv_v, f_v, *self._gimbal,
                         self.lever_arm_m, vals)
@@ -712,12 +766,13 @@ class VehicleTruth:
 
 @njit
 def _compose_gimbal(idx, tau, w_iv_v, f_v, axis_v, c_turn0, theta0, rate0, accel, ratio,
-                    lever, out):
+                    ramp, rfreq, rphase, lever, out):
     """``omega_ib_b``, ``f_b`` (VehicleTruth Notes) at the nodes: ``out`` (B, 6, K).
 
     Piece ``idx[b]`` at local times ``tau[b]`` (B, K) [s]; ``w_iv_v``, ``f_v`` (B, K, 3);
     ``C_v_b = R(axis_v, theta) C_turn0 R(e_z, ratio theta)``,
-    ``omega_vb_b = C_b_v axis_v rate + e_z ratio rate``.
+    ``omega_vb_b = C_b_v axis_v rate + e_z ratio rate``; ``theta`` the polynomial minus
+    the servo ripple ``ramp cos(rfreq tau + rphase)`` (Pieces).
     """
     cvb = np.empty((3, 3))
     m1 = np.empty((3, 3))
@@ -729,6 +784,10 @@ def _compose_gimbal(idx, tau, w_iv_v, f_v, axis_v, c_turn0, theta0, rate0, accel
             tt = tau[b, j]
             th = theta0[p] + rate0[p] * tt + 0.5 * accel[p] * tt * tt
             rate = rate0[p] + accel[p] * tt
+            if ramp[p] != 0.0:
+                arg = rfreq[p] * tt + rphase[p]
+                th -= ramp[p] * np.cos(arg)
+                rate += ramp[p] * rfreq[p] * np.sin(arg)
             c = np.cos(th)
             s = np.sin(th)
             axis_angle_dcm_s(ax, c, s, m1)

@@ -89,7 +89,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rins_common import earth
 from rins_common.config import Key, Section, parse
-from rins_common.earth import OMEGA_IE, normal_gravity_s
+from rins_common.earth import OMEGA_IE, gravity_of_sin2_s
 from rins_common.errors import UserError
 from rins_common.gravity_field import GravityField
 from rins_common.jit import njit
@@ -455,12 +455,16 @@ class Vehicle:
         w = self._params[1][self._params[0] != 0.0]
         return float(np.max(w)) if len(w) else 0.0
 
-    def kinematics(self, t_s: ArrayLike, segment: ArrayLike | None = None
+    def kinematics(self, t_s: ArrayLike, segment: ArrayLike | None = None,
+                   trig: tuple[NDArray, NDArray, NDArray] | None = None
                    ) -> tuple[NDArray, ...]:
         """Raw trajectory at float times ``t_s`` (M,) [s] (the quadrature nodes).
 
         ``segment`` (M,) forces the track segment of each time (its law continued past its
         ends: an integrator's nodes on a segment's end); default the one holding ``t_s``.
+        ``trig``: for times that are the nodes of blocks, the sea-state sinusoids' parts
+        for angle addition (``blk_sc, row_sc, blk_row`` of :func:`_trajectory`;
+        :meth:`rates_forces_blocks`).
 
         Returns
         -------
@@ -481,8 +485,11 @@ class Vehicle:
         seg = np.ascontiguousarray(np.maximum(seg, 0), dtype=np.int64)
         out3 = np.empty((5, m, 3))
         dcm = np.empty((m, 3, 3))
+        if trig is None:
+            q = self._params.shape[2]
+            trig = (np.zeros((2, 0, 4, q)), np.zeros((2, 1, 1, 4, q)), np.zeros(0, np.int64))
         _trajectory(t, seg, self._seg_kind, self._seg_t0, self._seg_c0, self._seg_axis,
-                    self._seg_f, self._h0, self._params, out3, dcm)
+                    self._seg_f, self._h0, self._params, out3, dcm, *trig)
         if self.gravity is not None:
             # f = a - g_actual: the disturbance (actual minus normal) at each position
             up = out3[4]
@@ -502,6 +509,30 @@ class Vehicle:
         seg = None if segment is None else np.broadcast_to(segment, t.shape).ravel()
         _, _, w, f, _, _ = self.kinematics(t.ravel(), seg)
         return w.reshape(t.shape + (3,)), f.reshape(t.shape + (3,))
+
+    def rates_forces_blocks(self, start_s: NDArray, half_s: NDArray, x: NDArray,
+                            segment: NDArray) -> tuple[NDArray, NDArray]:
+        """:meth:`rates_forces` at the nodes ``start_s[b] + half_s[b] (1 + x[j])`` (B, K)
+        [s] of blocks (the Chebyshev nodes of :class:`rins_kinematics.truth.VehicleTruth`),
+        with the sea-state sinusoids by angle addition, ``sin(w (s + o) + p) = sin(w s +
+        p) cos(w o) + cos(w s + p) sin(w o)``: one sine and cosine per block and
+        sinusoid, and per node of each distinct block length, a tenth of the libm calls;
+        the same values to rounding (an argument ``w t`` of 1e5 rad is itself known to
+        1e-11 rad only)."""
+        _amp, w, ph = self._params                                  # (4, Q) each
+        start = np.asarray(start_s, dtype=float)
+        a = w[None] * start[:, None, None] + ph[None]               # (B, 4, Q)
+        halves, blk_row = np.unique(np.asarray(half_s, dtype=float), return_inverse=True)
+        offs_u = halves[:, None] * (1.0 + np.asarray(x, dtype=float))[None, :]   # (U, K)
+        b = w[None, None] * offs_u[:, :, None, None]                 # (U, K, 4, Q)
+        trig = (np.stack([np.sin(a), np.cos(a)]), np.stack([np.sin(b), np.cos(b)]),
+                blk_row.astype(np.int64).ravel())
+        offs = np.asarray(half_s, dtype=float)[:, None] * (1.0 + np.asarray(x)[None, :])
+        shape = offs.shape
+        t = (start[:, None] + offs).ravel()
+        seg = np.ascontiguousarray(np.broadcast_to(segment, shape).ravel(), dtype=np.int64)
+        _, _, wv, fv, _, _ = self.kinematics(t, seg, trig)
+        return wv.reshape(shape + (3,)), fv.reshape(shape + (3,))
 
     def breakpoints(self, t0_ns: int, t1_ns: int) -> NDArray:
         """Instants strictly inside ``(t0_ns, t1_ns)`` where the motion is not smooth (the
@@ -654,7 +685,8 @@ def _track_rhumb(prm, tau, c_et, u1, u2, w_et):
 
 
 @njit
-def _trajectory(t, seg, seg_kind, seg_t0, seg_c0, seg_axis, seg_f, h0, params, out3, dcm):
+def _trajectory(t, seg, seg_kind, seg_t0, seg_c0, seg_axis, seg_f, h0, params, out3, dcm,
+                blk_sc, row_sc, blk_row):
     """The trajectory of the module doc at the times ``t`` (M,) [s] on segments ``seg`` (M,).
 
     Segment tables: ``seg_kind`` (S,), ``seg_t0`` (S,) start [s], ``seg_c0`` (S, 3, 3) track
@@ -663,7 +695,15 @@ def _trajectory(t, seg, seg_kind, seg_t0, seg_c0, seg_axis, seg_f, h0, params, o
     angular frequencies [rad/s] and phases [rad] of the three sinusoids of roll, pitch,
     yaw [rad] and heave [m]. Writes ``out3[0..4]`` (M, 3): ECEF position, ECEF velocity,
     ``omega_iv_v``, ``f_v``, the normal ``u``; ``dcm`` (M, 3, 3): ``C_e_v``.
+
+    The sinusoids' ``sin``/``cos(w t + phase)`` are computed here, or, for times that are
+    K nodes of each of B blocks (``t[b K + j] = s_b + o_{u j}``,
+    :meth:`Vehicle.rates_forces_blocks`), by angle addition from ``blk_sc`` (2, B, 4, 3):
+    sin, cos of ``w s_b + phase``, ``row_sc`` (2, U, K, 4, 3): sin, cos of ``w o_{u j}``,
+    and ``blk_row`` (B,): each block's row ``u``; ``blk_sc`` (2, 0, 4, 3) otherwise.
     """
+    n_blk = blk_sc.shape[1]
+    kk = row_sc.shape[2]
     e2 = earth.E2
     a_eq = earth.A
     ang = np.empty((4, 3))      # value, rate, second derivative of roll, pitch, yaw, heave
@@ -686,10 +726,19 @@ def _trajectory(t, seg, seg_kind, seg_t0, seg_c0, seg_axis, seg_f, h0, params, o
             for q in range(params.shape[2]):
                 amp = params[0, ax, q]
                 w = params[1, ax, q]
-                arg = w * ti + params[2, ax, q]
-                sa = np.sin(arg)
+                if n_blk > 0:
+                    bb = i // kk
+                    ur, jj = blk_row[bb], i - bb * kk
+                    s_b, c_b = blk_sc[0, bb, ax, q], blk_sc[1, bb, ax, q]
+                    s_o, c_o = row_sc[0, ur, jj, ax, q], row_sc[1, ur, jj, ax, q]
+                    sa = s_b * c_o + c_b * s_o
+                    ca = c_b * c_o - s_b * s_o
+                else:
+                    arg = w * ti + params[2, ax, q]
+                    sa = np.sin(arg)
+                    ca = np.cos(arg)
                 s0 += amp * sa
-                s1 += amp * w * np.cos(arg)
+                s1 += amp * w * ca
                 s2 -= amp * w * w * sa
             ang[ax, 0] = s0
             ang[ax, 1] = s1
@@ -716,10 +765,12 @@ def _trajectory(t, seg, seg_kind, seg_t0, seg_c0, seg_axis, seg_f, h0, params, o
         uzd = u1[2]
         uzdd = u2[2]
         s = 1.0 - e2 * uz * uz
-        rn = a_eq / np.sqrt(s)
-        rnd = a_eq * e2 * uz * uzd / s ** 1.5
-        rndd = a_eq * e2 * ((uzd * uzd + uz * uzdd) / s ** 1.5
-                            + 3.0 * e2 * uz * uz * uzd * uzd / s ** 2.5)
+        sq = np.sqrt(s)
+        s15 = s * sq                    # s^1.5, s^2.5 without pow()
+        rn = a_eq / sq
+        rnd = a_eq * e2 * uz * uzd / s15
+        rndd = a_eq * e2 * ((uzd * uzd + uz * uzdd) / s15
+                            + 3.0 * e2 * uz * uz * uzd * uzd / (s15 * s))
         h = h0 + ang[3, 0]
         hd = ang[3, 1]
         hdd = ang[3, 2]
@@ -730,8 +781,8 @@ def _trajectory(t, seg, seg_kind, seg_t0, seg_c0, seg_axis, seg_f, h0, params, o
             out3[3, i, j] = (rndd * dj * u[j] + 2.0 * rnd * dj * u1[j] + rn * dj * u2[j]
                              + hdd * u[j] + 2.0 * hd * u1[j] + h * u2[j])
             out3[4, i, j] = u[j]
-        lat = np.arctan2(uz, np.sqrt(u[0] * u[0] + u[1] * u[1]))
-        g = normal_gravity_s(lat, h)
+        # u is the ellipsoid's unit normal: sin(lat) = u_z
+        g = gravity_of_sin2_s(uz * uz / (u[0] * u[0] + u[1] * u[1] + uz * uz), h)
         vx = out3[1, i, 0]
         vy = out3[1, i, 1]
         # f_e = p'' + 2 omega_ie x p' + gamma u  (stored in out3[3] for now)

@@ -27,11 +27,13 @@ def _exact(a_ns, b_ns):
     return 2.0 * np.sin(W * mid + P) * np.sin(0.5 * W * dt) / W + 2.0 * dt
 
 
+@pytest.mark.parametrize("grid", [False, True])
 @pytest.mark.parametrize("rate_hz", [100.0, 3.0, 0.3])
-def test_sample_integrals_are_exact_across_blocks_and_breakpoints(rate_hz):
+def test_sample_integrals_are_exact_across_blocks_and_breakpoints(rate_hz, grid):
     """Samples inside a block, on its edges, across one edge and (0.3 Hz) across several
     blocks; a breakpoint inside a sample. 1 s blocks, n = 24: the bound of sin(3 t) is
-    ``4 cosh(3 y) rho^-24 / (rho - 1)``, below 1e-14."""
+    ``4 cosh(3 y) rho^-24 / (rho - 1)``, below 1e-14. With the grid table (100 Hz stamps on
+    the 1 ms grid) and by the recurrence alone."""
     n = 24
     t = np.round(np.arange(0.0, 40.0, 1.0 / rate_hz) * NS).astype(np.int64) + 10 * NS
     edges = cheb.block_edges(int(t[0]), int(t[-1]), NS, np.array([int(17.3e9)]))
@@ -41,8 +43,9 @@ def test_sample_integrals_are_exact_across_blocks_and_breakpoints(rate_hz):
     half = (0.5 * np.diff(edges) / NS)[:, None]
     mean = np.ascontiguousarray(coef[:, :, 0])
     out = np.empty((len(t) - 1, 6))
+    tk = cheb.grid_table(NS, cheb.GRID_NS, n + 2) if grid else np.zeros((0, n + 2))
     cheb.sample_integrals(t, edges, mean, np.ascontiguousarray(anti.transpose(0, 2, 1)),
-                          mean * 2.0 * half + half * h1, out)
+                          mean * 2.0 * half + half * h1, out, NS, cheb.GRID_NS, tk)
     ref = np.array([_exact(a, b) for a, b in zip(t[:-1], t[1:])])
     np.testing.assert_allclose(out, ref, rtol=0, atol=2e-14 * max(1.0, 1.0 / rate_hz))
 

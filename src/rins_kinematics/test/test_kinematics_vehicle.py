@@ -109,14 +109,17 @@ def test_polar_transit_crosses_the_pole():
 
 def test_moored_without_sea_is_the_static_truth():
     """The moving-vehicle path with no motion reproduces the closed forms of the static
-    vehicle to rounding (independent code: quadrature of the composed rates)."""
+    vehicle to rounding (independent code: quadrature of the composed rates). The
+    velocity increments come from differences of two block antiderivative values of up
+    to ``L/2 |f|`` = 10 m/s each (degree 20, 2 s blocks): a few units of 1e-15 m/s of
+    rounding, so 1e-14 (the angle increments' antiderivatives are 1e-5 rad: 1e-17)."""
     sched = yuan16()
     v = Vehicle(VehicleConfig.from_dict({"motion": "moored", "sea_state": "none"}), SITE)
     t = sample_times_ns(100.0, 0, 73_001)                        # a cycle and a bit
     dth, dv = VehicleTruth(sched, v).increments(t)
     dth0, dv0 = Truth(sched, SITE).increments(t)
     np.testing.assert_allclose(dth, dth0, rtol=0, atol=1e-17)
-    np.testing.assert_allclose(dv, dv0, rtol=0, atol=2e-15)
+    np.testing.assert_allclose(dv, dv0, rtol=0, atol=1e-14)
 
 
 def _integrand(v, sched, t_s, comp):

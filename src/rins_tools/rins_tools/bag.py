@@ -123,6 +123,7 @@ TOPICS: dict[str, TopicSpec] = {s.name: s for s in (
     TopicSpec(T.INS_ODOM, "nav_msgs/msg/Odometry", SAMPLE_QOS),
     TopicSpec(T.INS_IMU, "sensor_msgs/msg/Imu", SAMPLE_QOS),
     TopicSpec(T.INS_ERROR, "rins_msgs/msg/NavError", SAMPLE_QOS),
+    TopicSpec(T.INS_ALIGNMENT, "rins_msgs/msg/Alignment", LATCHED_QOS),
     TopicSpec(T.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTICS_QOS),
     TopicSpec(T.TF, "tf2_msgs/msg/TFMessage", SAMPLE_QOS),
     TopicSpec(T.TF_STATIC, "tf2_msgs/msg/TFMessage", LATCHED_QOS),

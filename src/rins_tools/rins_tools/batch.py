@@ -23,22 +23,25 @@ import math
 import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rins_common.jit import njit
+from rins_common.rotation import IDENTITY, quat_mul
 from rins_common.timing import sample_counts, sample_index, sample_times_ns
 from rins_common.units import NS
 from rins_imu_sim.height_reference import HeightReference
 from rins_imu_sim.model import ImuModel
-from rins_ins.navigator import Navigator, NavSolution
+from rins_ins.navigator import Navigator, NavSolution, gimbal_rotations_of
 from rins_ins.outputs import TruthSample, nav_errors
 from rins_ins.strapdown import NavState
+from rins_kinematics.installation import rot_vehicle_imu_zero
 from rins_kinematics.schedule import GimbalSample
-from rins_kinematics.truth import CycleStamps, VehicleTruth, truth_state, vehicle_truth_state
-from rins_kinematics.two_axis import truth_for
+from rins_kinematics.servo import start_rotation
+from rins_kinematics.size_effect import size_effect_truth
+from rins_kinematics.truth import CycleStamps, truth_state, vehicle_truth_state
 from rins_kinematics.vehicle import Vehicle
 
 from .scenario import Scenario
@@ -178,29 +181,66 @@ class BatchEngine:
         self.chunk_samples = int(chunk_samples)
         self.rate_hz = scenario.imu.rate_hz
         self.schedule = scenario.turntable.schedule()
+        # what the joints really follow (turntable.servo.*; the command when zero): the
+        # truth and the encoders use it
+        self.joint_schedule = scenario.turntable.joint_schedule()
+        # where the joints start (a servo's settling offsets; else gimbal zero): the INS's
+        # gimbal attitude at t = 0 (rins_kinematics.servo.start_rotation)
+        q0 = start_rotation(self.joint_schedule)
+        self.gimbal0 = IDENTITY if q0 is None else q0
+        # what the IMU block really follows: the joints' schedule in the real gimbal geometry
+        # (turntable.geometry.*, imu.mounting_misalignment_arcsec); every truth uses it
+        self.block_schedule = scenario.turntable.block_schedule(
+            scenario.imu.mounting_misalignment_arcsec, self.joint_schedule)
         self.encoder = scenario.turntable.encoder_model()
         # exact encoders report the schedule's attitude, periodic: one cycle, tabulated
-        self._gimbal_table = CycleStamps.build(self.schedule.cycle_ns, self.rate_hz,
+        self._gimbal_table = CycleStamps.build(self.joint_schedule.cycle_ns, self.rate_hz,
                                                self._read_gimbal) if self.encoder.exact else None
+        # and so is the gimbal's rotation over each sample (the INS's turn boundaries)
+        self._rotation_table = None if self._gimbal_table is None else CycleStamps.build(
+            self.joint_schedule.cycle_ns, self.rate_hz, self._gimbal_rotations_at)
         self.vehicle = Vehicle(scenario.vehicle, scenario.site) if scenario.vehicle.moving \
             else None
         self.imu = ImuModel(scenario.imu)
         if self.vehicle is None:
-            self.truth = truth_for(self.schedule, scenario.site, scenario.imu.lever_arm_m)
+            self.truth = size_effect_truth(self.block_schedule, scenario.site,
+                                           scenario.imu.lever_arm_m,
+                                           scenario.imu.accel.size_effect_m)
             self.truth.cache_cycle(self.rate_hz)    # periodic truth: one cycle, tabulated
-            self.nav = Navigator(scenario.site, scenario.ins)
+            self.nav = Navigator(scenario.site, scenario.ins, rot_vehicle_imu0=self.gimbal0,
+                                 vehicle0=self._true_start(None))
         else:
-            self.truth = VehicleTruth(self.schedule, self.vehicle, scenario.imu.lever_arm_m)
+            self.truth = size_effect_truth(self.block_schedule, scenario.site,
+                                           scenario.imu.lever_arm_m,
+                                           scenario.imu.accel.size_effect_m, self.vehicle)
             v0 = self.vehicle.state(np.zeros(1, dtype=np.int64))
-            self.nav = Navigator(scenario.site, scenario.ins, vehicle0=NavState(
+            self.nav = Navigator(scenario.site, scenario.ins, rot_vehicle_imu0=self.gimbal0,
+                                 vehicle0=self._true_start(NavState(
                 t_ns=0, lat_rad=float(v0.lat_rad[0]), lon_rad=float(v0.lon_rad[0]),
-                height_m=float(v0.height_m[0]), vel_n=v0.vel_n[0], rot_n_b=v0.rot_n_vehicle[0]))
+                height_m=float(v0.height_m[0]), vel_n=v0.vel_n[0],
+                rot_n_b=v0.rot_n_vehicle[0])))
         self.n_samples = sample_index(self.rate_hz, int(round(scenario.duration_s * NS)))
         self.k = 0
         # the external height reference (ins.height_reference: external), one per sample
         self.height_reference = HeightReference(scenario.ins.height_reference_noise_m,
                                                 scenario.imu.seed) \
             if scenario.ins.external_height else None
+
+    def _true_start(self, vehicle0: NavState | None) -> NavState | None:
+        """The INS's true initial state (``ins.alignment: truth``, a perfect alignment of the
+        navigated block): the vehicle's ``vehicle0`` (None: the site at rest) with the block
+        where the real gimbal geometry puts it at gimbal zero,
+        ``rot_n_vehicle installation.rot_vehicle_imu_zero``; ``vehicle0`` itself with the
+        nominal geometry."""
+        sc = self.scenario
+        inst = sc.turntable.installation(sc.imu.mounting_misalignment_arcsec)
+        if inst.nominal:
+            return vehicle0
+        site = sc.site
+        v0 = vehicle0 or NavState(t_ns=0, lat_rad=site.lat_rad, lon_rad=site.lon_rad,
+                                  height_m=site.height_m, vel_n=np.zeros(3),
+                                  rot_n_b=np.asarray(site.rot_n_vehicle, dtype=float))
+        return replace(v0, rot_n_b=quat_mul(v0.rot_n_b, rot_vehicle_imu_zero(inst)))
 
     def height_reading(self, t_ns: NDArray) -> NDArray | None:
         """The external height reference's readings at ``t_ns`` (N,) [m], in stamp order
@@ -214,22 +254,44 @@ class BatchEngine:
     def alignment_summary(self) -> dict | None:
         """The summary's ``alignment`` entry (:func:`rins_tools.summary.alignment_block`)
         once the INS has aligned itself; None with ``ins.alignment: truth``."""
+        report = self.alignment_report()
+        if report is None:
+            return None
+        from .summary import alignment_block
+        return alignment_block(report)
+
+    def alignment_report(self):
+        """The INS's :class:`rins_ins.alignment.AlignmentReport` against the truth once it
+        has aligned itself (what ``/rins/ins/alignment`` carries); None before, or with
+        ``ins.alignment: truth``."""
         result = self.nav.alignment
         if result is None:
             return None
-        from .summary import alignment_block
         t = np.array([result.t_ns], dtype=np.int64)
         tr = truth_state(self.scenario.site, t) if self.vehicle is None \
             else vehicle_truth_state(self.vehicle, t)
-        return alignment_block(result, tr.rot_n_vehicle[0], self.gimbal_reading(t)[0])
+        return self.nav.alignment_report(tr.rot_n_vehicle[0])
 
     def gimbal_reading(self, t_ns: NDArray) -> NDArray:
         """``rot_vehicle_imu`` reported by the encoders at ``t_ns``, (N, 4)."""
         q = None if self._gimbal_table is None else self._gimbal_table.lookup(t_ns)
         return self._read_gimbal(t_ns) if q is None else q
 
+    def gimbal_rotations(self, t_ns: NDArray) -> NDArray | None:
+        """The gimbal's rotation over each interval of ``t_ns`` (N+1,) as the INS forms it
+        from the readings (:func:`rins_ins.navigator.gimbal_rotations_of`), (N, 3), from
+        the one-cycle table; None without one (the INS then forms it itself)."""
+        return None if self._rotation_table is None else self._rotation_table.lookup(t_ns[1:])
+
+    def _gimbal_rotations_at(self, t_ns: NDArray) -> NDArray:
+        """:func:`rins_ins.navigator.gimbal_rotations_of` over the intervals ending at the
+        consecutive sample stamps ``t_ns`` (M,), from the stamp before the first."""
+        k0 = sample_index(self.rate_hz, int(t_ns[0]))
+        q = self.gimbal_reading(np.concatenate([sample_times_ns(self.rate_hz, k0 - 1, k0), t_ns]))
+        return gimbal_rotations_of(np.ascontiguousarray(q[0]), np.ascontiguousarray(q[1:]))
+
     def _read_gimbal(self, t_ns: NDArray) -> NDArray:
-        return self.encoder.read(self.schedule, t_ns).rot_vehicle_imu
+        return self.encoder.read(self.joint_schedule, t_ns).rot_vehicle_imu
 
     def chunks(self) -> Iterator[Chunk]:
         """Run to the end of the scenario, yielding each chunk's outputs."""
@@ -238,12 +300,13 @@ class BatchEngine:
             k1 = min(k0 + self.chunk_samples, self.n_samples)
             t = sample_times_ns(self.rate_hz, k0, k1 + 1)       # N+1 interval boundaries
             dth_true, dv_true = self.truth.increments(t)
-            dth_meas, dv_meas, _temp = self.imu.measure(t, dth_true, dv_true)
+            dth_meas, dv_meas, _ = self.imu.measure(t, dth_true, dv_true, temperature=False)
             dth, dv = wire_increments(t, dth_meas, dv_meas, in_place=True)
-            sol = self.nav.update(t, dth, dv, self.gimbal_reading, self.height_reading(t[1:]))
+            sol = self.nav.update(t, dth, dv, self.gimbal_reading, self.height_reading(t[1:]),
+                                  gimbal_rotations=self.gimbal_rotations)
             errs = errors_against_truth(sol, self.scenario.site, self.rate_hz, self.vehicle)
             self.k = k1
-            yield Chunk(solution=sol, errors=errs, gimbal=self.encoder.read(self.schedule, sol.t_ns),
+            yield Chunk(solution=sol, errors=errs, gimbal=self.encoder.read(self.joint_schedule, sol.t_ns),
                         k0=k0, k1=k1)
 
 

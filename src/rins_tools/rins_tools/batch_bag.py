@@ -86,7 +86,7 @@ class OutputBag:
 
     Topics: /rins/scenario, /rins/imu/error_model (latched), and at the output rate
     /rins/ins/error, /rins/ins/fix, /rins/ins/odom, /rins/ins/imu, /rins/truth/fix,
-    /rins/gimbal/state.
+    /rins/gimbal/state; once, /rins/ins/alignment of a self-aligning INS.
     """
 
     def __init__(self, path: str | Path, scenario: Scenario, error_model: Mapping[str, Any],
@@ -138,6 +138,12 @@ class OutputBag:
                 t, t_lat[i], t_lon[i], t_h[i])))
             w.write_msg(T.GIMBAL_STATE, t, build_message("rins_msgs/msg/GimbalState",
                                                          gimbal_state_fields(gimbal, i)))
+
+    def write_alignment(self, report: Any) -> None:
+        """``/rins/ins/alignment`` of a :class:`rins_ins.alignment.AlignmentReport` (what the
+        INS node publishes when its alignment ends), at the alignment's end."""
+        self.writer.write_msg(T.INS_ALIGNMENT, report.t_ns, build_message(
+            "rins_msgs/msg/Alignment", O.alignment_fields(report)))
 
     def close(self) -> None:
         self.writer.close()

@@ -15,7 +15,10 @@ imu_sim    the ``imu.*`` keys without their prefix (``rate_hz``, ``gyro.bias_deg
            keys (the external height sensor it simulates)
 ins        the ``ins.*`` keys without their prefix, ``site.*``; on a moving vehicle also
            ``initial.*`` (:func:`initial_parameters`: the vehicle's true state at t = 0,
-           what the batch engine starts its navigator from)
+           what the batch engine starts its navigator from; also with gimbal geometry
+           errors, then with the block's real attitude); ``initial_gimbal.*``
+           (:func:`initial_gimbal_parameters`) when servo settling errors start the
+           joints off zero
 ========== =============================================================================
 
 Every node also gets ``use_sim_time: true``. The files use the ``/**`` wildcard, so they
@@ -30,9 +33,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-from rins_common.rotation import quat_to_rotvec
+from rins_common.rotation import quat_mul, quat_to_rotvec
 from rins_common.site import Site
+from rins_kinematics.installation import Installation, rot_vehicle_imu_zero
+from rins_kinematics.servo import start_rotation
 from rins_kinematics.vehicle import Vehicle, VehicleConfig
+from rins_turntable.config import TurntableConfig
 
 #: Node roles of a run, in start order.
 ROLES: tuple[str, ...] = ("turntable", "imu", "ins")
@@ -51,14 +57,44 @@ def initial_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
     """The INS node's ``initial.*`` parameters: the vehicle's true state at t = 0
     (:meth:`rins_kinematics.vehicle.Vehicle.state`); empty for the static vehicle (the
     node then starts at the site at rest, as before). The attitude travels as a rotation
-    vector (the round trip costs about 1e-16 rad)."""
+    vector (the round trip costs about 1e-16 rad).
+
+    With gimbal geometry errors (``turntable.geometry.*``, ``imu.mounting_misalignment_arcsec``)
+    the attitude is that of the vehicle times the block's real attitude at gimbal zero
+    (:func:`rins_kinematics.installation.rot_vehicle_imu_zero`): the INS starts from the
+    block's true attitude, as the batch engine's does (``BatchEngine._true_start``), also
+    on the static vehicle."""
     vehicle = VehicleConfig.from_dict(values.get("vehicle"))
-    if not vehicle.moving:
+    geometry = (values.get("turntable") or {}).get("geometry") or {}
+    inst = Installation.from_arcsec(
+        geometry.get("nonorthogonality_arcsec", 0.0),
+        geometry.get("base_misalignment_arcsec", (0.0, 0.0, 0.0)),
+        (values.get("imu") or {}).get("mounting_misalignment_arcsec", (0.0, 0.0, 0.0)))
+    if not vehicle.moving and inst.nominal:
         return {}
-    s = Vehicle(vehicle, Site(**values["site"])).state(np.zeros(1, dtype=np.int64))
-    return {"latitude_rad": float(s.lat_rad[0]), "longitude_rad": float(s.lon_rad[0]),
-            "height_m": float(s.height_m[0]), "velocity_enu_m_s": s.vel_n[0].tolist(),
-            "attitude_rotvec_rad": quat_to_rotvec(s.rot_n_vehicle[0]).tolist()}
+    site = Site(**values["site"])
+    if vehicle.moving:
+        s = Vehicle(vehicle, site).state(np.zeros(1, dtype=np.int64))
+        lat, lon, h = float(s.lat_rad[0]), float(s.lon_rad[0]), float(s.height_m[0])
+        vel, rot = s.vel_n[0].tolist(), s.rot_n_vehicle[0]
+    else:
+        lat, lon, h, vel, rot = site.lat_rad, site.lon_rad, site.height_m, [0.0] * 3, \
+            np.asarray(site.rot_n_vehicle, dtype=float)
+    if not inst.nominal:
+        rot = quat_mul(rot, rot_vehicle_imu_zero(inst))
+    return {"latitude_rad": float(lat), "longitude_rad": float(lon), "height_m": float(h),
+            "velocity_enu_m_s": vel, "attitude_rotvec_rad": quat_to_rotvec(rot).tolist()}
+
+
+def initial_gimbal_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
+    """The INS node's ``initial_gimbal.*`` parameters: where the joints start the run when
+    the servo's settling errors leave them off zero (:func:`rins_kinematics.servo.start_rotation`,
+    the batch engine's ``BatchEngine.gimbal0``); empty otherwise (gimbal zero)."""
+    tt = values.get("turntable") or {}
+    if not (tt.get("servo") or {}).get("settling_arcsec"):
+        return {}
+    q0 = start_rotation(TurntableConfig.from_dict(tt).joint_schedule())
+    return {} if q0 is None else {"rotvec_rad": quat_to_rotvec(q0).tolist()}
 
 
 def _height_reference(ins: Mapping[str, Any]) -> dict[str, Any]:
@@ -76,6 +112,7 @@ def node_parameters(values: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     ins = _plain(values["ins"])
     vehicle = _plain(values.get("vehicle") or {})
     initial = initial_parameters(values)
+    gimbal0 = initial_gimbal_parameters(values)
     return {
         "turntable": {"turntable": turntable, "rate_hz": float(imu["rate_hz"]),
                       "use_sim_time": True},
@@ -83,7 +120,7 @@ def node_parameters(values: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
                 "output_rate_hz": float(ins["output_rate_hz"]), **_height_reference(ins),
                 "use_sim_time": True},
         "ins": {**ins, "site": site, **({"initial": initial} if initial else {}),
-                "use_sim_time": True},
+                **({"initial_gimbal": gimbal0} if gimbal0 else {}), "use_sim_time": True},
     }
 
 
@@ -106,4 +143,5 @@ def write_params_files(values: Mapping[str, Any], directory: str | Path,
     return out
 
 
-__all__ = ["ROLES", "initial_parameters", "node_parameters", "params_yaml", "write_params_files"]
+__all__ = ["ROLES", "initial_parameters", "initial_gimbal_parameters", "node_parameters",
+           "params_yaml", "write_params_files"]

@@ -37,7 +37,8 @@ LATCHED: tuple[str, ...] = (T.IMU_ERROR_MODEL,)
 #: Topics the INS needs from a bag.
 INS_INPUTS: tuple[str, ...] = (T.IMU_RAW, T.GIMBAL_STATE)
 #: Topics the fresh INS publishes (the replay's recorder waits for them).
-INS_OUTPUTS: tuple[str, ...] = (T.INS_FIX, T.INS_ODOM, T.INS_IMU, T.INS_ERROR, T.DIAGNOSTICS)
+INS_OUTPUTS: tuple[str, ...] = (T.INS_FIX, T.INS_ODOM, T.INS_IMU, T.INS_ERROR, T.INS_ALIGNMENT,
+                                T.DIAGNOSTICS)
 
 
 class Player:

@@ -32,7 +32,7 @@ from rins_common import topics as T
 from rins_common.units import DEG, NS
 
 from . import bag as B
-from .summary import ErrorSeries, summarize
+from .summary import ErrorSeries, alignment_block, alignment_report_of_msg, summarize
 
 #: Messages per topic decoded for the IMU and gimbal plots.
 MAX_POINTS = 20000
@@ -69,6 +69,14 @@ def load_errors(bag: B.Bag) -> tuple[ErrorSeries, dict[str, np.ndarray]]:
     return errors, cols
 
 
+def _alignment_of(bag: B.Bag) -> dict[str, Any]:
+    """``{"alignment": ...}`` from the bag's ``/rins/ins/alignment`` (its last), or {}."""
+    if not bag.count(T.INS_ALIGNMENT):
+        return {}
+    *_, (_t, _ns, msg) = bag.messages([T.INS_ALIGNMENT])
+    return {"alignment": alignment_block(alignment_report_of_msg(msg))}
+
+
 def bag_summary(bag_path: str | Path) -> dict[str, Any]:
     """The contract's summary of a bag (mode ``report``)."""
     with B.Bag(bag_path) as bag:
@@ -95,7 +103,7 @@ def bag_summary(bag_path: str | Path) -> dict[str, Any]:
             imu_rate_hz=float(rate) if rate else None,
             wall_s=float(wall) if wall else None, lost_samples=lost,
             samples={"imu": consumed, "gimbal": max(0, consumed - missing), "fix": fix},
-            extra={"bag": str(bag.path)})
+            extra={"bag": str(bag.path), **_alignment_of(bag)})
 
 
 def write_report(bag_path: str | Path, out_dir: str | Path) -> list[Path]:

@@ -79,6 +79,13 @@ def builtin_names() -> dict[str, str]:
     return out
 
 
+def _builtin_files() -> list[str]:
+    """The built-in scenario names (file names only: no YAML parsed, unlike
+    :func:`builtin_names`, so loading one costs one file)."""
+    return sorted(f.name[:-5] for f in resources.files("rins_common").joinpath(
+        "scenarios").iterdir() if f.name.endswith(".yaml"))
+
+
 def _read(name_or_file: str) -> tuple[str, dict[str, Any]]:
     if name_or_file.endswith((".yaml", ".yml")) or "/" in name_or_file:
         path = Path(name_or_file)
@@ -88,7 +95,7 @@ def _read(name_or_file: str) -> tuple[str, dict[str, Any]]:
             raise UserError(f"--scenario: cannot read {name_or_file!r} ({exc.strerror})") from None
         name = path.stem
     else:
-        names = builtin_names()
+        names = _builtin_files()
         if name_or_file not in names:
             raise UserError(f"--scenario: {name_or_file!r} is not a built-in scenario; allowed: "
                             + ", ".join(names) + ", or a YAML file")

@@ -15,7 +15,7 @@ Fields (CONTRACT.md, "Summary JSON")::
     radial_error_nmi {final, peak} the same in nautical miles
     wall_s, speed_x                wall-clock seconds; simulated seconds per wall second
     alignment {duration_s, heading_error_arcmin, roll_error_arcsec, pitch_error_arcsec,
-               heading_sigma_arcmin}   only with ins.alignment: gyrocompass (batch)
+               heading_sigma_arcmin}   only with ins.alignment: gyrocompass
 
 ``final`` is the value of the last valid record, ``peak``/``peak_abs`` the largest
 (absolute) value over all valid records; a record is valid when its status does not
@@ -34,10 +34,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rins_common.units import ARCSEC, NMI, NS
+from rins_common.units import ARCMIN, ARCSEC, NMI, NS
 
 #: One arc minute [rad].
-ARCMIN = 60.0 * ARCSEC
 
 #: The keys every summary has (CONTRACT.md), in order.
 CONTRACT_KEYS: tuple[str, ...] = (
@@ -227,18 +226,15 @@ def summarize(errors: ErrorSeries, *, scenario: str, mode: str, duration_s: floa
     return out
 
 
-def alignment_block(result: Any, rot_n_vehicle_true: NDArray, rot_vehicle_imu: NDArray
-                    ) -> dict[str, float | None]:
+def alignment_block(report: Any) -> dict[str, float | None]:
     """The summary's ``alignment`` entry of a self-aligned run.
 
     Parameters
     ----------
-    result : rins_ins.alignment.AlignmentResult
-        The INS's alignment (its ``t_ns``, block attitude and filter covariance).
-    rot_n_vehicle_true : (4,)
-        True vehicle attitude base_link -> ENU at ``result.t_ns``.
-    rot_vehicle_imu : (4,)
-        Gimbal attitude reported by the encoders there (what the INS un-rotates with).
+    report : rins_ins.alignment.AlignmentReport
+        The alignment against the truth at its end (:meth:`rins_ins.navigator.Navigator.
+        alignment_report`; or :func:`alignment_report_of_msg` of a recorded
+        ``/rins/ins/alignment``).
 
     Returns
     -------
@@ -247,15 +243,24 @@ def alignment_block(result: Any, rot_n_vehicle_true: NDArray, rot_vehicle_imu: N
         ``roll_error_arcsec``, ``pitch_error_arcsec`` (aligned vehicle attitude - truth at
         the end of the alignment) and ``heading_sigma_arcmin`` (the filter's 1-sigma).
     """
-    from rins_common.rotation import quat_conj, quat_mul
-    from rins_ins.alignment import attitude_errors
-    rot_n_vehicle = quat_mul(result.rot_n_imu, quat_conj(rot_vehicle_imu))
-    roll, pitch, heading = attitude_errors(rot_n_vehicle, rot_n_vehicle_true)
-    return {"duration_s": result.t_ns / NS,
-            "heading_error_arcmin": _num(heading / ARCMIN),
-            "roll_error_arcsec": _num(roll / ARCSEC),
-            "pitch_error_arcsec": _num(pitch / ARCSEC),
-            "heading_sigma_arcmin": _num(result.sigma_psi_rad[2] / ARCMIN)}
+    return {"duration_s": float(report.duration_s),
+            "heading_error_arcmin": _num(report.heading_error_rad / ARCMIN),
+            "roll_error_arcsec": _num(report.roll_error_rad / ARCSEC),
+            "pitch_error_arcsec": _num(report.pitch_error_rad / ARCSEC),
+            "heading_sigma_arcmin": _num(float(report.sigma_psi_rad[2]) / ARCMIN)}
+
+
+def alignment_report_of_msg(msg: Any) -> Any:
+    """The :class:`rins_ins.alignment.AlignmentReport` a ``rins_msgs/Alignment`` message
+    carries (rclpy or rosbags message)."""
+    from rins_ins.alignment import AlignmentReport
+    q = msg.orientation
+    return AlignmentReport(
+        t_ns=int(msg.header.stamp.sec) * NS + int(msg.header.stamp.nanosec),
+        duration_s=float(msg.duration_s), rot_n_vehicle=np.array([q.x, q.y, q.z, q.w]),
+        roll_error_rad=float(msg.roll_error_rad), pitch_error_rad=float(msg.pitch_error_rad),
+        heading_error_rad=float(msg.heading_error_rad),
+        sigma_psi_rad=np.asarray(msg.attitude_sigma_rad, dtype=float))
 
 
 def format_summary(s: Mapping[str, Any]) -> str:
@@ -322,4 +327,4 @@ def check_json_target(target: str | None) -> None:
 
 
 __all__ = ["CONTRACT_KEYS", "MODES", "NavErrorRow", "ErrorSeries", "summarize",
-           "alignment_block", "format_summary", "write_json", "check_json_target"]
+           "alignment_block", "alignment_report_of_msg", "format_summary", "write_json", "check_json_target"]

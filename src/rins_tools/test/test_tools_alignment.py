@@ -10,13 +10,12 @@ import pytest
 
 from rins_common.earth import OMEGA_IE
 from rins_common.rotation import quat_mul
-from rins_common.units import ARCSEC, DEG_H, NS
+from rins_common.units import ARCMIN, DEG_H, NS
 from rins_ins.alignment import Aligner, predicted_covariance
 from rins_ins.config import InsConfig
 from rins_tools.batch import BatchEngine, simulate
 from rins_tools.scenario import load_scenario
 
-ARCMIN = 60.0 * ARCSEC
 #: A fast stand: 20 Hz, 5 min alignment, one output after it.
 FAST = ("imu.rate_hz=20", "ins.alignment=gyrocompass", "ins.alignment_s=300",
         "duration_s=302")

@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 
+import numpy as np
 import pytest
 
 from rins_common.errors import UserError
@@ -47,3 +48,32 @@ def test_outputs_and_contract_json(tmp_path, capsys):
 def test_bad_input_names_value_and_allowed(tmp_path, argv, expect):
     with pytest.raises(UserError, match=expect.replace("[", r"\[").replace(".", r"\.")):
         run(*argv, "--sim-duration", "0", "--out", str(tmp_path / "x"))
+
+
+def test_rows_of_the_units_own_errors(tmp_path):
+    """The unit's own error sources are rows too (issue 14). A deflection xi is a
+    specific-force error fixed in ENU: no sequence touches it, and the latitude error
+    swings as ``R xi (1 - cos ws t)`` (Schuler, 84 min), peaking near ``2 R xi`` = 61.7 m
+    per arcsec within 2 h (the Foucault turn between latitude and longitude, W sin L times
+    one period, 0.34 rad, and the ellipsoid's radii take the rest: 1.5 %). Encoder and
+    gimbal-geometry rows are attitude only: the block navigates from its own increments,
+    so the position error is exactly zero."""
+    from rins_common import earth
+    from rins_common.units import ARCSEC
+
+    js = tmp_path / "s.json"
+    assert run("--sequences", "yuan16", "--duration", "2h", "--sim-duration", "0",
+               "--terms", "gravity.deflection.xi,encoder.inner.harmonic1,imu.mounting.z,"
+               "gimbal.base_misalignment.x,gyro.bias.x", "--out", str(tmp_path / "o"),
+               "--json", str(js)) == 0
+    d = json.loads(js.read_text())
+    assert d["unit"]["gravity.deflection.xi"] == "1 arcsec"
+    xi = {s: d["peak_lat_error_m"][s]["gravity.deflection.xi"] for s in ("yuan16", "none")}
+    assert xi["yuan16"] == pytest.approx(xi["none"], rel=1e-9)
+    r = float(earth.principal_radii(36.0 * np.pi / 180.0, 0.0)[0])
+    assert xi["yuan16"] == pytest.approx(2.0 * r * ARCSEC, rel=0.015)
+    for s in ("yuan16", "none"):
+        for name in ("encoder.inner.harmonic1", "imu.mounting.z", "gimbal.base_misalignment.x"):
+            assert d["peak_radial_error_m"][s][name] < 1e-9, (s, name)
+    md = (tmp_path / "o" / "schemes.md").read_text()
+    assert "imu.mounting.z (attitude only)" in md

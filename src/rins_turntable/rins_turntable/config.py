@@ -13,7 +13,10 @@ from typing import Any
 
 from rins_common.config import Key, Section, parse
 from rins_common.errors import UserError
+from rins_common.units import ARCSEC, DEG, PERCENT
+from rins_kinematics import installation as _installation
 from rins_kinematics import schedule as _schedule
+from rins_kinematics import servo as _servo
 
 from .encoder import EncoderModel, JointErrors
 
@@ -61,6 +64,31 @@ SECTION = Section("turntable", (
         _joint_section("outer", "outer joint (about base_link x)"),
         _joint_section("inner", "inner joint (about the outer frame's z)"),
     ), doc="Encoder model: reported angles vs true angles (reported = true by default)."),
+    Section("servo", (
+        Key("settling_arcsec", 0.0, "stop settling error, 1-sigma [arcsec]: each turn ends "
+            "off its commanded angle by an offset drawn per step of the cycle (from "
+            "turntable.servo.seed), the same every cycle; the truth and the encoders follow "
+            "the offset joints", lo=0.0, hi=3600.0),
+        Key("seed", 0, "seed of the per-step settling offsets", kind="int", lo=0,
+            hi=2**31 - 1),
+        Key("ripple_percent", 0.0, "rate ripple during turns, amplitude in percent of the "
+            "turn's cruise rate: rate (1 + r sin(2 pi n u + phase)), u the fraction of the "
+            "turn", lo=0.0, hi=50.0),
+        Key("ripple_cycles_per_turn", 1, "whole ripple cycles per turn n (so each turn still "
+            "ends on its angle)", kind="int", lo=1, hi=10000),
+        Key("ripple_phase_deg", 0.0, "phase of the ripple at the start of each turn [deg]",
+            lo=-360.0, hi=360.0),
+    ), doc="Servo errors of the joints (rins_kinematics.servo, docs/gimbal.md): the joints "
+           "follow a servo schedule, the command is the nominal one. Zero by default."),
+    Section("geometry", (
+        Key("nonorthogonality_arcsec", 0.0, "non-orthogonality of the two gimbal axes: tilt of "
+            "the inner axis towards the outer axis (+x), in the outer frame [arcsec]",
+            lo=-3600.0, hi=3600.0),
+        Key("base_misalignment_arcsec", [0.0, 0.0, 0.0], "gimbal base to base_link "
+            "misalignment, a small rotation vector [x, y, z] in base_link axes [arcsec]",
+            kind="vec3", lo=-3600.0, hi=3600.0),
+    ), doc="Real gimbal geometry (rins_kinematics.installation, docs/gimbal.md): the truth "
+           "uses it, the INS the nominal Rx(outer) Rz(inner). Zero by default."),
 ), doc="The dual-axis gimbal and its indexing sequence.")
 
 #: Keys that shape only the built-in sequence (a schedule file carries its own values).
@@ -85,6 +113,33 @@ class EncoderConfig:
 
 
 @dataclass(frozen=True)
+class ServoConfig:
+    """Validated ``turntable.servo.*`` keys (see :mod:`rins_kinematics.servo`)."""
+
+    settling_arcsec: float = 0.0
+    seed: int = 0
+    ripple_percent: float = 0.0
+    ripple_cycles_per_turn: int = 1
+    ripple_phase_deg: float = 0.0
+
+    def apply(self, schedule: _schedule.Schedule) -> _schedule.Schedule:
+        """The schedule the joints follow when commanded ``schedule`` (itself when every
+        term is zero or it has no turns)."""
+        offsets = _servo.settling_offsets(len(schedule.steps), self.settling_arcsec * ARCSEC,
+                                          self.seed)
+        return _servo.servo_schedule(schedule, offsets, self.ripple_percent * PERCENT,
+                                     self.ripple_cycles_per_turn, self.ripple_phase_deg * DEG)
+
+
+@dataclass(frozen=True)
+class GeometryConfig:
+    """Validated ``turntable.geometry.*`` keys (see :mod:`rins_kinematics.installation`)."""
+
+    nonorthogonality_arcsec: float = 0.0
+    base_misalignment_arcsec: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class TurntableConfig:
     """Validated turntable configuration (see :data:`SECTION` for units).
 
@@ -99,6 +154,8 @@ class TurntableConfig:
     publish_rate_hz: float = 0.0
     tf_rate_hz: float = 10.0
     encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    servo: ServoConfig = field(default_factory=ServoConfig)
+    geometry: GeometryConfig = field(default_factory=GeometryConfig)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any] | None, prefix: str = "turntable"
@@ -113,7 +170,8 @@ class TurntableConfig:
         """
         v = parse(SECTION, data, prefix)
         enc = EncoderConfig.from_values(v.pop("encoder"))
-        cfg = cls(encoder=enc, **v)
+        cfg = cls(encoder=enc, servo=ServoConfig(**v.pop("servo")),
+                  geometry=GeometryConfig(**v.pop("geometry")), **v)
         if cfg.is_file():
             for k in _BUILTIN_ONLY:
                 if getattr(cfg, k) != getattr(cls, k):
@@ -122,7 +180,8 @@ class TurntableConfig:
                         f"{prefix}.sequence={cfg.sequence!r}; it shapes the built-in sequences "
                         f"only (allowed: the default {getattr(cls, k)!r}); set the steps' "
                         "values in the schedule file")
-        cfg.schedule()  # a bad sequence name or schedule file is an error now, not later
+        cfg.joint_schedule()  # a bad sequence or servo term is an error now, not later
+        cfg.block_schedule()  # so is geometry the sequence cannot have (two-axis turns)
         return cfg
 
     def is_file(self) -> bool:
@@ -136,6 +195,30 @@ class TurntableConfig:
                                   where=f"turntable.sequence file {self.sequence!r}")
         accel = self.accel_deg_s2 or None
         return _schedule.builtin(self.sequence, self.rate_deg_s, self.stop_s, accel)
+
+    def joint_schedule(self) -> _schedule.Schedule:
+        """The schedule the joints really follow: :meth:`schedule` with the servo errors
+        of ``turntable.servo.*`` (the same object's equal when they are zero). The truth
+        and the encoders use it; the command is :meth:`schedule`."""
+        return self.servo.apply(self.schedule())
+
+    def installation(self, mounting_misalignment_arcsec=(0.0, 0.0, 0.0)
+                     ) -> _installation.Installation:
+        """The real gimbal geometry: ``turntable.geometry.*`` with the IMU block's mounting
+        (``imu.mounting_misalignment_arcsec``, of the IMU section)."""
+        g = self.geometry
+        return _installation.Installation.from_arcsec(
+            g.nonorthogonality_arcsec, g.base_misalignment_arcsec, mounting_misalignment_arcsec)
+
+    def block_schedule(self, mounting_misalignment_arcsec=(0.0, 0.0, 0.0),
+                       joints: _schedule.Schedule | None = None) -> _schedule.Schedule:
+        """The schedule the IMU block really follows: the joints' (``joints``, default
+        :meth:`joint_schedule`) in the real geometry
+        (:func:`rins_kinematics.installation.true_schedule`; ``joints`` itself when every
+        angle is zero). What every truth is built from; the encoders read the joints', the
+        INS assumes the nominal geometry."""
+        return _installation.true_schedule(joints or self.joint_schedule(),
+                                           self.installation(mounting_misalignment_arcsec))
 
     def encoder_model(self) -> EncoderModel:
         """The encoder model of ``turntable.encoder.*`` (exact by default)."""

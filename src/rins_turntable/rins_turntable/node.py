@@ -101,6 +101,9 @@ class TurntableNode(Node):
         rate = RATE_SECTION.items[0].validate(rate, "rate_hz")
         self.config = TurntableConfig.from_dict(values, prefix="turntable")
         self.schedule = self.config.schedule()
+        # the joints follow the command with the servo errors (turntable.servo.*): the
+        # encoders read the angles they really reach
+        self.joint_schedule = self.config.joint_schedule()
         self.encoder = self.config.encoder_model()
         self.rate_hz = self.config.publish_rate(rate)
         self._next_k = 1          # next sample number to publish
@@ -155,7 +158,7 @@ class TurntableNode(Node):
         while self._next_k <= k_last:   # a clock going backwards publishes nothing
             k1 = min(k_last + 1, self._next_k + CHUNK_SAMPLES)
             t_ns = sample_times_ns(self.rate_hz, self._next_k, k1)
-            self._publish(self.encoder.read(self.schedule, t_ns))
+            self._publish(self.encoder.read(self.joint_schedule, t_ns))
             self._next_k = k1
         if self._tf_pub is not None:
             self._publish_tf(clock_ns)
@@ -194,7 +197,7 @@ class TurntableNode(Node):
             return
         t_ns = sample_times_ns(self._tf_rate_hz, self._next_j, j_last + 1)
         self._next_j = j_last + 1
-        q_outer, q_inner = joint_rotations(self.schedule.state(t_ns).angles_rad)
+        q_outer, q_inner = joint_rotations(self.joint_schedule.state(t_ns).angles_rad)
         sec, nsec = np.divmod(t_ns, NS)
         for s, ns, qo, qi in zip(sec.tolist(), nsec.tolist(), q_outer.tolist(), q_inner.tolist()):
             self._tf_pub.publish(tf_message(

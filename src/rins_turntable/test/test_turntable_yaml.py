@@ -216,7 +216,7 @@ def test_config_rejects_bad_schedule_file_naming_file_and_field(tmp_path):
 def test_section_keys():
     names = [it.name for it in SECTION.items]
     assert names == ["sequence", "rate_deg_s", "stop_s", "accel_deg_s2", "publish_rate_hz",
-                     "tf_rate_hz", "encoder"]
+                     "tf_rate_hz", "encoder", "servo", "geometry"]
     assert set(S.BUILTIN) == {"yuan16", "none", "yuan16-improved", "single4",
                               "single-continuous", "dual8", "dual-continuous"}
     assert all(isinstance(v, str) and v for v in S.BUILTIN.values())

@@ -22,6 +22,20 @@ def error_series(errors) -> _summary.ErrorSeries:
         gimbal_missing=errors.gimbal_missing.astype("int64"))
 
 
+def _bag_writer(engine: BatchEngine, writer):
+    """The ``on_chunk`` that writes a chunk into the bag, the alignment's result first (its
+    stamp precedes the chunk's outputs) in the chunk where it ends."""
+    written = False
+
+    def on_chunk(chunk) -> None:
+        nonlocal written
+        if not written and engine.nav.alignment is not None:
+            writer.write_alignment(engine.alignment_report())
+            written = True
+        writer.write_chunk(chunk)
+    return on_chunk
+
+
 def cmd_batch(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides, args.duration)
     compression = check_compression(getattr(args, "compression", DEFAULT_COMPRESSION))
@@ -36,7 +50,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
     if out is not None:
         from ..batch_bag import OutputBag
         writer = OutputBag(out, scenario, engine.imu.error_model_fields(), compression)
-        on_chunk = writer.write_chunk
+        on_chunk = _bag_writer(engine, writer)
     bar = ProgressBar(f"batch {scenario.name}")
     try:
         result = simulate(scenario, on_chunk=on_chunk, progress=bar, engine=engine)

@@ -115,25 +115,55 @@ def _schedule(base, name: str):
 def compute(sequences: list[str], duration_s: float, overrides: list[str], terms=None,
             sim_duration_s: float = 0.0) -> SchemesTable:
     """The table (linear model, every cell) and the simulation check of :data:`SIM_CELLS`."""
-    from rins_analytic.schemes import select_terms, unit_responses
+    from rins_analytic.schemes import select_key_terms, select_terms, unit_responses
 
     t0 = time.perf_counter()
     base = _base_scenario(overrides, duration_s)
-    terms = select_terms(terms)
+    keys = select_key_terms(terms)
+    terms = select_terms(None if terms is None else
+                         [n for n in terms if n not in {k.name for k in keys}])
     horizons = [duration_s] + ([sim_duration_s] if sim_duration_s else [])
     radial, lat, at_sim = {}, {}, {}
     for name in sequences:
-        r = unit_responses(_schedule(base, name), base.site, terms, duration_s,
-                           rate_hz=base.imu.rate_hz, vertical=base.ins.vertical,
-                           horizons_s=horizons)
-        radial[name] = r.peak_radial_m[0].tolist()
-        lat[name] = r.peak_lat_m[0].tolist()
-        at_sim[name] = (r.peak_radial_m[-1], r.peak_lat_m[-1])
+        radial[name], lat[name] = [], []
+        if terms:
+            r = unit_responses(_schedule(base, name), base.site, terms, duration_s,
+                               rate_hz=base.imu.rate_hz, vertical=base.ins.vertical,
+                               horizons_s=horizons)
+            radial[name] = r.peak_radial_m[0].tolist()
+            lat[name] = r.peak_lat_m[0].tolist()
+            at_sim[name] = (r.peak_radial_m[-1], r.peak_lat_m[-1])
+        for k in keys:
+            rad_k, lat_k = _key_term_peaks(overrides, name, k, duration_s)
+            radial[name].append(rad_k)
+            lat[name].append(lat_k)
     check = []
     if sim_duration_s:
         check = _simulate_cells(base, sequences, terms, sim_duration_s, at_sim)
-    return SchemesTable(duration_s, sequences, terms, radial, lat,
+    return SchemesTable(duration_s, sequences, tuple(terms) + tuple(keys), radial, lat,
                         time.perf_counter() - t0, check)
+
+
+def _key_term_peaks(overrides: list[str], sequence: str, term, duration_s: float
+                    ) -> tuple[float, float]:
+    """Peak radial and peak |latitude| error [m] of one unit's own error source alone
+    (:class:`rins_analytic.schemes.KeyTerm`) under ``sequence``: the linear model of the
+    whole scenario (``rins_analytic.runner``), which carries these terms."""
+    from rins_analytic.runner import run_linear_model
+
+    from ..scenario import load_scenario
+
+    sets = list(overrides) + [f"turntable.sequence={sequence}", term.override]
+    if sequence.endswith((".yaml", ".yml")):
+        sets = [s for s in sets if not s.startswith(("turntable.rate_deg_s", "turntable.stop_s",
+                                                     "turntable.accel_deg_s2"))]
+    try:
+        res = run_linear_model(load_scenario("ideal", sets, duration=str(duration_s)))
+    except (UserError, ValueError):
+        # a term the truth does not model with this sequence (e.g. a lever arm or a servo
+        # error with simultaneous two-axis turns): no number rather than a wrong one
+        return math.nan, math.nan
+    return float(np.max(res.radial_m)), float(np.max(np.abs(res.north_m)))
 
 
 def _simulate_cells(base, sequences, terms, sim_duration_s: float, at_sim) -> list[dict]:
@@ -180,11 +210,20 @@ def summary(table: SchemesTable) -> dict:
     names = [t.name for t in table.terms]
     return {"mode": "schemes", "duration_s": table.duration_s,
             "unit": {t.name: t.unit_label for t in table.terms},
-            "peak_radial_error_m": {s: dict(zip(names, table.peak_radial_m[s]))
+            "peak_radial_error_m": {s: dict(zip(names, map(_finite, table.peak_radial_m[s])))
                                     for s in table.sequences},
-            "peak_lat_error_m": {s: dict(zip(names, table.peak_lat_m[s]))
+            "peak_lat_error_m": {s: dict(zip(names, map(_finite, table.peak_lat_m[s])))
                                  for s in table.sequences},
             "check": table.check, "wall_s": table.wall_s}
+
+
+def _finite(v: float) -> float | None:
+    """A cell for the JSON: None where the term is not modelled with the sequence."""
+    return v if math.isfinite(v) else None
+
+
+def _cell(v: float, spec: str) -> str:
+    return format(v, spec) if math.isfinite(v) else "n/a"
 
 
 def markdown(table: SchemesTable) -> str:
@@ -193,9 +232,14 @@ def markdown(table: SchemesTable) -> str:
     lines = [f"Peak errors per unit over {table.duration_s / HOUR:g} h (linear model)", "",
              head + " |", "|---|---|" + "---:|" * len(table.sequences)]
     for i, t in enumerate(table.terms):
-        cells = " | ".join(f"{table.peak_radial_m[s][i]:.3g} / {table.peak_lat_m[s][i]:.3g}"
-                           for s in table.sequences)
-        lines.append(f"| {t.name} | {t.unit_label} | {cells} |")
+        cells = " | ".join(f"{_cell(table.peak_radial_m[s][i], '.3g')} / "
+                           f"{_cell(table.peak_lat_m[s][i], '.3g')}" for s in table.sequences)
+        effect = getattr(t, "effect", "position")
+        note = "" if effect == "position" else f" ({effect})"
+        lines.append(f"| {t.name}{note} | {t.unit_label} | {cells} |")
+    if any(not math.isfinite(v) for s in table.sequences for v in table.peak_radial_m[s]):
+        lines += ["", "n/a: the term is not modelled with that sequence (a lever arm, servo or "
+                  "gimbal-geometry error with simultaneous two-axis turns)."]
     if table.check:
         lines += ["", "Simulation check (one unit, batch engine):", "",
                   "| sequence | term | span [h] | linear radial [m] | sim radial [m] | diff [%] |",
@@ -261,11 +305,12 @@ def cmd_schemes(args: argparse.Namespace) -> int:
         raise UserError(f"--json: the directory of {args.json!r} does not exist")
     terms = None if args.terms is None else [n.strip() for n in args.terms.split(",")]
     if terms is not None:
-        from rins_analytic.schemes import select_terms
+        from rins_analytic.schemes import KEY_TERMS, select_terms
         try:
-            select_terms(terms)
+            select_terms([n for n in terms if n not in {k.name for k in KEY_TERMS}])
         except UserError as exc:
-            raise UserError(f"--terms: {exc}") from None
+            raise UserError(f"--terms: {exc}; or one of the unit's own: "
+                            + ", ".join(k.name for k in KEY_TERMS)) from None
     table = compute(parse_sequences(args.sequences), duration, list(args.overrides), terms,
                     min(sim, duration))
     print(markdown(table), end="")
@@ -275,5 +320,7 @@ def cmd_schemes(args: argparse.Namespace) -> int:
         paths.append(Path(args.json))
     print(f"linear model + simulation: {table.wall_s:.1f} s; wrote "
           + ", ".join(str(p) for p in paths))
+    # n/a cells (a term not modelled with a sequence) are not a failure; a NaN of the model is
+    n_imu = sum(1 for t in table.terms if not hasattr(t, "effect"))
     return 0 if all(math.isfinite(v) for s in table.sequences
-                    for v in table.peak_radial_m[s]) else 1
+                    for v in table.peak_radial_m[s][:n_imu]) else 1

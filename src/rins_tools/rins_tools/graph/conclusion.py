@@ -103,7 +103,8 @@ def _summary(s: Session, o: Outcome, errors: ErrorSeries, fix: int, lost: int,
         lost_samples=lost,
         samples={"imu": ins_count, "gimbal": max(0, ins_count - gimbal_missing), "fix": fix},
         extra={"complete": o.status == "complete" and o.clock_ns >= s.end_ns,
-               "bag": str(s.bag_dir) if bag_ok else None})
+               "bag": str(s.bag_dir) if bag_ok else None,
+               **({"alignment": o.alignment} if o.alignment is not None else {})})
 
 
 def _write_into_bag(s: Session, summary: dict[str, Any]) -> None:

@@ -74,6 +74,7 @@ class Outcome:
     acks: dict[str, tuple[int, int]] = field(default_factory=dict)
     released: int = 0                 # IMU samples released (producers had to publish)
     errors: list[NavErrorRow] = field(default_factory=list)  # live NavError records
+    alignment: dict | None = None     # the summary's ``alignment`` (/rins/ins/alignment)
     recorder_died: bool = False
 
 
@@ -232,7 +233,7 @@ class Graph:
         from std_msgs.msg import String
 
         from rins_common.ros_params import make_executor
-        from rins_msgs.msg import FlowAck, NavError
+        from rins_msgs.msg import Alignment, FlowAck, NavError
 
         node = Node("rins_orchestrator", context=context)
         self._Clock = Clock
@@ -242,6 +243,8 @@ class Graph:
         node.create_subscription(FlowAck, T.FLOW_ACK, self._on_ack, B.ACK_QOS.to_rclpy())
         self.error_sub = node.create_subscription(NavError, T.INS_ERROR, self._on_error,
                                                   B.SAMPLE_QOS.to_rclpy())
+        node.create_subscription(Alignment, T.INS_ALIGNMENT, self._on_alignment,
+                                 B.LATCHED_QOS.to_rclpy())
         if self.player is not None:
             self.player.setup(node)
         executor = make_executor(context, self.executor_kind)
@@ -253,6 +256,10 @@ class Graph:
             print(f"rins: flow: ack {msg.node} stamp {int(msg.stamp_ns)} count {int(msg.count)} "
                   f"(clock {self.flow.clock_ns})", file=sys.stderr, flush=True)
         self.flow.on_ack(msg.node, int(msg.stamp_ns), int(msg.count), time.monotonic())
+
+    def _on_alignment(self, m: Any) -> None:
+        from ..summary import alignment_block, alignment_report_of_msg
+        self.outcome.alignment = alignment_block(alignment_report_of_msg(m))
 
     def _on_error(self, m: Any) -> None:
         self.outcome.errors.append(NavErrorRow.from_msg(m))

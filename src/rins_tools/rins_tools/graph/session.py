@@ -36,7 +36,8 @@ from .supervision import FOXGLOVE, IMU, INS, RECORDER, NodeSpec, node_command
 
 #: Topics the recorder waits to see a publisher on before it acks ready (run).
 RUN_REQUIRED = (T.CLOCK, T.GIMBAL_STATE, T.GIMBAL_JOINTS, T.IMU_RAW, T.TRUTH_FIX,
-                T.TRUTH_ODOM, T.INS_FIX, T.INS_ODOM, T.INS_IMU, T.INS_ERROR, T.DIAGNOSTICS)
+                T.TRUTH_ODOM, T.INS_FIX, T.INS_ODOM, T.INS_IMU, T.INS_ERROR, T.INS_ALIGNMENT,
+                T.DIAGNOSTICS)
 
 
 # ---------------------------------------------------------------------------- inputs
