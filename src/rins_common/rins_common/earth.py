@@ -190,11 +190,25 @@ def radii_of_sin_s(sin_lat: float, height_m: float) -> tuple[float, float]:
 
 
 @njit
+def gravity_parts_s(sin2: float) -> tuple[float, float]:
+    """The latitude parts of :func:`gravity_of_sin2_s`: surface gravity ``g0`` [m/s^2] and
+    the free-air coefficient ``c1`` [1/m], ``g = g0 (1 - c1 h + 3 h^2 / A^2)``."""
+    g0 = GAMMA_E * (1.0 + K_SOMIGLIANA * sin2) / np.sqrt(1.0 - E2 * sin2)
+    return g0, 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * sin2)
+
+
+@njit
+def gravity_at_height_s(g0: float, c1: float, height_m: float) -> float:
+    """Normal gravity [m/s^2] at ``height_m`` from :func:`gravity_parts_s`."""
+    h = height_m
+    return g0 * (1.0 - c1 * h + 3.0 * h * h / A**2)
+
+
+@njit
 def gravity_of_sin2_s(sin2: float, height_m: float) -> float:
     """Normal gravity [m/s^2] from ``sin(lat)^2`` (the formula of :func:`normal_gravity`)."""
-    g0 = GAMMA_E * (1.0 + K_SOMIGLIANA * sin2) / np.sqrt(1.0 - E2 * sin2)
-    h = height_m
-    return g0 * (1.0 - 2.0 / A * (1.0 + F + M_RATIO - 2.0 * F * sin2) * h + 3.0 * h * h / A**2)
+    g0, c1 = gravity_parts_s(sin2)
+    return gravity_at_height_s(g0, c1, height_m)
 
 
 @njit

@@ -19,15 +19,24 @@ dt)`` with the mean velocity of the interval (the trapezoid of S10-S11), and ``h
 S12 (``vertical: hold`` sets ``h = height_ref_m``, ``v_U = 0``).
 
 Unlike the geodetic kernel (the Earth model at the position of k-1, bit-identical to the
-paper figures), the Earth model here is taken at mid-interval: the Earth's axis in w at
-k-1 turned back by half the frame's rotation, ``omega_ew_w`` that of the last position
-update (the mean velocity of k-2 and k-1; from ``v(k-1)`` at the first sample),
+paper figures), the Earth model here is taken at mid-interval: the Earth's axis in w
+moves as ``dz_w/dt = -omega_ew_w x z_w``, so at the middle of sample k
 
-    z_w(k-1/2) = z_w(k-1) - (dt / 2) omega_ew_w x z_w(k-1)                      (W4)
+    z_w(k-1/2) = z_w(t_g) + (t_{k-1/2} - t_g) dz_w/dt                          (W4)
 
-and ``sin L = z_w[2] / |z_w|`` (the up axis of w is the ellipsoid's normal): no latitude
-angle, no libm call for the Earth model; the sample's rotations use the series of
-:func:`rins_common.rotation.qrotvec_series_s`.
+from the Earth model of the sample's *group* (W7): the time axis is cut into groups of
+:data:`EARTH_GROUP_NS` (100 ms, anchored at multiples of it, so any chunking gives the same
+groups); at a group's first sample ``z_w`` of the current frame is carried to the group's
+middle ``t_g`` with ``omega_ew_w`` of the last position update (the mean velocity of the
+two samples before; from ``v`` at the first sample of a run), and the radii ``M, N``,
+normal gravity's ``g0, c1`` (``rins_common.earth.gravity_parts_s``) and W3's ``a e^2 /
+W^3`` are evaluated there, with ``sin L = z_w[2] / |z_w|`` (the up axis of w is the
+ellipsoid's normal: no latitude angle). Each sample adds its height (``M + h``, the
+free-air terms). Over 100 ms at 15 kn the latitude moves 6e-8 rad: the radii change by
+1e-10 of themselves and gravity by 3e-9 m/s^2, linearly, so taking them at the group's
+middle leaves a zero-mean residual (1e-10 m/s of velocity); ``z_w`` itself is exact to
+``|d omega / dt| (50 ms)^2`` (1e-11 rad in a turn). The sample's rotations use the series
+of :func:`rins_common.rotation.qrotvec_series_s`.
 
 Turn boundaries (W5): the two-sample coning and sculling terms estimate the rate's
 change from the previous increment; where the gimbal starts or stops a turn its rate
@@ -105,7 +114,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rins_common import earth
-from rins_common.earth import E2, OMEGA_IE, A, gravity_of_sin2_s, radii_of_sin_s
+from rins_common.earth import E2, OMEGA_IE, A, gravity_at_height_s, gravity_parts_s, radii_of_sin_s
 from rins_common.jit import njit
 from rins_common.rotation import dcm_to_quat, qmul_s, qnormalize_s, qrotate_s, qrotvec_series_s
 
@@ -124,7 +133,17 @@ CARRIED_WANDER = np.dtype([
     ("n_theta_v", np.int64),            # in block axes (W6), and how many there are
     ("prev_transport", np.float64, (3,)),  # omega_ew_w of the last position update (W4)
     ("has_transport", np.bool_),
+    ("has_earth", np.bool_),            # the Earth model below is valid (W7)
+    ("earth_group", np.int64),          # its group: t_ns // EARTH_GROUP_NS
+    ("earth_t_mid_ns", np.int64),       # its middle [ns]
+    ("earth_z", np.float64, (3,)),      # z_w there, and its rate [1/s]
+    ("earth_zdot", np.float64, (3,)),
+    ("earth_par", np.float64, (5,)),    # M, N [m], g0 [m/s^2], c1 [1/m], a e^2 / W^3 [m]
 ], align=True)
+
+#: Span of one evaluation of the wander kernel's Earth model (W7) [ns]: groups anchored at
+#: multiples of it (chunk invariant), the model at each group's middle.
+EARTH_GROUP_NS: int = 100_000_000
 
 
 def carried_from_geodetic(lat_rad: float, lon_rad: float, height_m: float, vel_n: NDArray,
@@ -281,19 +300,49 @@ def _curvature_k(z2, rm_h, rn_h):
 @njit
 def _transport(z0, z1, z2, rm_h, rn_h, vx, vy, out):
     """omega_ew_w (W2, W3) for the Earth's axis ``z`` in w and the velocity (vx, vy)."""
-    _transport_k(z0, z1, _curvature_k(z2, rm_h, rn_h), rn_h, vx, vy, out)
+    _transport_k(z0, z1, _curvature_k(z2, rm_h, rn_h), 1.0 / rn_h, vx, vy, out)
 
 
 @njit
-def _transport_k(z0, z1, k, rn_h, vx, vy, out):
-    """:func:`_transport` with (W3)'s ``k`` given (one evaluation serves both of a
-    sample's transport rates)."""
+def _transport_k(z0, z1, k, inv_rn, vx, vy, out):
+    """:func:`_transport` with (W3)'s ``k`` and ``1 / (N + h)`` given (one evaluation
+    serves both of a sample's transport rates)."""
     zv = z0 * vx + z1 * vy
-    kx = vx / rn_h + k * zv * z0
-    ky = vy / rn_h + k * zv * z1
+    kx = vx * inv_rn + k * zv * z0
+    ky = vy * inv_rn + k * zv * z1
     out[0] = -ky
     out[1] = kx
     out[2] = 0.0
+
+
+@njit
+def _earth_group(qe, h, vx, vy, has_tr, tr_prev, tau, ez, ez_dot):
+    """The Earth model of a group (W7): ``z_w`` now (the frame ``qe`` at the group's first
+    sample start), its rate ``-omega_ew_w x z_w`` (the last position update's transport,
+    or from ``v`` at the first sample), ``ez`` = ``z_w`` at the group's middle ``tau`` [s]
+    ahead and ``ez_dot``; returns ``(M, N, g0, c1, a e^2 / W^3)`` there."""
+    qc = np.empty(4)
+    rv = np.empty(3)
+    tr = np.empty(3)
+    qc[0], qc[1], qc[2], qc[3] = -qe[0], -qe[1], -qe[2], qe[3]
+    qrotate_s(qc, 0.0, 0.0, 1.0, rv)
+    if has_tr:
+        tr[0], tr[1], tr[2] = tr_prev[0], tr_prev[1], tr_prev[2]
+    else:
+        sl = rv[2] / np.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
+        rm_h, rn_h = radii_of_sin_s(sl, h)
+        _transport(rv[0], rv[1], rv[2], rm_h, rn_h, vx, vy, tr)
+    ez_dot[0] = -(tr[1] * rv[2] - tr[2] * rv[1])
+    ez_dot[1] = -(tr[2] * rv[0] - tr[0] * rv[2])
+    ez_dot[2] = -(tr[0] * rv[1] - tr[1] * rv[0])
+    for i in range(3):
+        ez[i] = rv[i] + tau * ez_dot[i]
+    # the up axis of w is the ellipsoid's normal: sin L is z_w's up part over its length
+    sl = ez[2] / np.sqrt(ez[0] * ez[0] + ez[1] * ez[1] + ez[2] * ez[2])
+    m, n = radii_of_sin_s(sl, 0.0)
+    g0, c1 = gravity_parts_s(sl * sl)
+    w2 = 1.0 - E2 * ez[2] * ez[2]
+    return m, n, g0, c1, A * E2 / (w2 * np.sqrt(w2))
 
 
 @njit
@@ -344,6 +393,15 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
     tr_prev = np.empty(3)
     tr_prev[:] = st["prev_transport"]
     has_tr = st["has_transport"]
+    has_earth = st["has_earth"]
+    e_grp = st["earth_group"]
+    e_tmid = st["earth_t_mid_ns"]
+    ez = np.empty(3)
+    ez[:] = st["earth_z"]
+    ez_dot = np.empty(3)
+    ez_dot[:] = st["earth_zdot"]
+    ep = st["earth_par"]
+    e_m, e_n, e_g0, e_c1, e_kc = ep[0], ep[1], ep[2], ep[3], ep[4]
     qe_old = np.empty(4)
     q_old = np.empty(4)
     geo = np.empty(3)
@@ -357,31 +415,26 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
         dt = (t_ns[k + 1] - t_ns[k]) * 1e-9
         a0, a1, a2 = dth[k, 0], dth[k, 1], dth[k, 2]
         b0, b1, b2 = dv[k, 0], dv[k, 1], dv[k, 2]
-        # Earth model at mid-interval (W4): the Earth's axis in w at k-1, turned back by
-        # half the frame's rotation predicted from v(k-1)
-        qc[0], qc[1], qc[2], qc[3] = -qe[0], -qe[1], -qe[2], qe[3]
-        # (the up axis of w is the ellipsoid's normal: sin L is the axis' up component
-        # over its length, no latitude angle needed)
-        qrotate_s(qc, 0.0, 0.0, 1.0, rv)
-        if has_tr:
-            # the frame's rate of the last position update (mean velocity of k-2, k-1):
-            # it differs from the rate at k-1 by d(omega)/dt dt / 2, which moves z_w(k-1/2)
-            # by (d omega / dt) dt^2 / 4 (3e-13 rad in a 15 kn turn at 100 Hz)
-            tr[0], tr[1], tr[2] = tr_prev[0], tr_prev[1], tr_prev[2]
-        else:
-            sl = rv[2] / np.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
-            rm_h, rn_h = radii_of_sin_s(sl, h)
-            _transport(rv[0], rv[1], rv[2], rm_h, rn_h, vx, vy, tr)
-        hdt = 0.5 * dt
-        zw[0] = rv[0] - hdt * (tr[1] * rv[2] - tr[2] * rv[1])
-        zw[1] = rv[1] - hdt * (tr[2] * rv[0] - tr[0] * rv[2])
-        zw[2] = rv[2] - hdt * (tr[0] * rv[1] - tr[1] * rv[0])
-        sl = zw[2] / np.sqrt(zw[0] * zw[0] + zw[1] * zw[1] + zw[2] * zw[2])
-        rm_h, rn_h = radii_of_sin_s(sl, h)
-        g = gravity_of_sin2_s(sl * sl, h)
+        # Earth model (W4, W7): once per group of EARTH_GROUP_NS, at its middle; z_w at
+        # each sample's middle carried linearly from there
+        grp = t_ns[k] // EARTH_GROUP_NS
+        if not has_earth or grp != e_grp:
+            has_earth = True
+            e_grp = grp
+            e_tmid = grp * EARTH_GROUP_NS + EARTH_GROUP_NS // 2
+            e_m, e_n, e_g0, e_c1, e_kc = _earth_group(qe, h, vx, vy, has_tr, tr_prev,
+                                                      (e_tmid - t_ns[k]) * 1e-9, ez, ez_dot)
+        tau = ((t_ns[k] - e_tmid) + (t_ns[k + 1] - e_tmid)) * 0.5e-9
+        zw[0] = ez[0] + tau * ez_dot[0]
+        zw[1] = ez[1] + tau * ez_dot[1]
+        zw[2] = ez[2] + tau * ez_dot[2]
+        rm_h = e_m + h
+        rn_h = e_n + h
+        g = gravity_at_height_s(e_g0, e_c1, h)
         wie0, wie1, wie2 = OMEGA_IE * zw[0], OMEGA_IE * zw[1], OMEGA_IE * zw[2]
-        k_w = _curvature_k(zw[2], rm_h, rn_h)
-        _transport_k(zw[0], zw[1], k_w, rn_h, vx, vy, tr)
+        inv_rn = 1.0 / rn_h
+        k_w = e_kc * inv_rn / rm_h
+        _transport_k(zw[0], zw[1], k_w, inv_rn, vx, vy, tr)
         wen0, wen1 = tr[0], tr[1]
         z0 = (wie0 + wen0) * dt
         z1 = (wie1 + wen1) * dt
@@ -444,7 +497,7 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
         if hold:
             vz1 = 0.0
         # position: the frame turns at omega_ew of the mean velocity (S10-S11)
-        _transport_k(zw[0], zw[1], k_w, rn_h, 0.5 * (vx + vx1), 0.5 * (vy + vy1), tr)
+        _transport_k(zw[0], zw[1], k_w, inv_rn, 0.5 * (vx + vx1), 0.5 * (vy + vy1), tr)
         tr_prev[0], tr_prev[1], tr_prev[2] = tr[0], tr[1], tr[2]
         has_tr = True
         qrotvec_series_s(tr[0] * dt, tr[1] * dt, 0.0, qa)
@@ -510,6 +563,12 @@ def wander_kernel(t_ns, dth, dv, out_t, settings, carried, out, gimbal, href):
     st["n_theta_v"] = n_th
     st["prev_transport"][:] = tr_prev
     st["has_transport"] = has_tr
+    st["has_earth"] = has_earth
+    st["earth_group"] = e_grp
+    st["earth_t_mid_ns"] = e_tmid
+    st["earth_z"][:] = ez
+    st["earth_zdot"][:] = ez_dot
+    ep[0], ep[1], ep[2], ep[3], ep[4] = e_m, e_n, e_g0, e_c1, e_kc
     return n_written
 
 

@@ -241,13 +241,13 @@ def grid_table(block_ns: int, step_ns: int, n_coef: int) -> NDArray:
 
 
 @njit
-def _antiderivative_at(anti, j, s, e0, e1, block_ns, step_ns, tk, out):
+def _antiderivative_at(anti, j, s, e0, e1, block_ns, tk, out):
     """``H`` of block ``j`` (``anti[j]`` (K, 6)) at the stamp ``s`` of the block
-    ``[e0, e1]``: from the grid table ``tk`` when the block is whole and ``s`` on its
-    grid, else by :func:`clenshaw6`."""
+    ``[e0, e1]``: from the grid table ``tk`` (:data:`GRID_NS`) when the block is whole and
+    ``s`` on its grid, else by :func:`clenshaw6`."""
     off = s - e0
-    if tk.shape[0] > 0 and e1 - e0 == block_ns and off % step_ns == 0:
-        row = off // step_ns
+    row = off // GRID_NS            # a constant divisor: a multiply, not a division
+    if tk.shape[0] > 0 and e1 - e0 == block_ns and row * GRID_NS == off:
         h0 = h1 = h2 = h3 = h4 = h5 = 0.0
         for k in range(anti.shape[1]):
             w = tk[row, k]
@@ -264,14 +264,16 @@ def _antiderivative_at(anti, j, s, e0, e1, block_ns, step_ns, tk, out):
 
 
 @njit
-def sample_integrals(t, edges, mean, anti, total, out, block_ns, step_ns, tk):
+def sample_integrals(t, edges, mean, anti, total, out_w, out_f, block_ns, tk):
     """Integrals over ``[t[i], t[i+1]]`` of the blockwise interpolants (module doc).
 
     ``edges`` (B+1,) int64 block edges covering ``t``; per block ``mean`` (B, 6) = ``c_0``,
     ``anti`` (B, K, 6) antiderivative coefficients, ``total`` (B, 6) the block's integral.
-    Writes ``out`` (N, 6). The antiderivative value at a stamp inside a block is evaluated
+    Writes columns 0-2 to ``out_w`` (N, 3) and 3-5 to ``out_f`` (N, 3) (two contiguous
+    arrays: the angle and velocity increments as their consumers take them). The
+    antiderivative value at a stamp inside a block is evaluated
     once and reused by the next sample (the same number as evaluating it again). ``tk`` =
-    :func:`grid_table` of ``(block_ns, step_ns, K)``: where the stamp is on the grid of a
+    :func:`grid_table` of ``(block_ns, GRID_NS, K)``: where the stamp is on the grid of a
     whole block it is read from the table (:func:`_antiderivative_at`); a (0, K) ``tk``
     takes the recurrence everywhere.
     """
@@ -279,6 +281,7 @@ def sample_integrals(t, edges, mean, anti, total, out, block_ns, step_ns, tk):
     nr = mean.shape[1]
     h0 = np.zeros(nr)
     h1 = np.zeros(nr)
+    acc = np.zeros(nr)
     j = 0
     while j < nb - 1 and edges[j + 1] <= t[0]:
         j += 1
@@ -287,7 +290,7 @@ def sample_integrals(t, edges, mean, anti, total, out, block_ns, step_ns, tk):
         a = t[i]
         b = t[i + 1]
         for r in range(nr):
-            out[i, r] = 0.0
+            acc[r] = 0.0
         s = a
         while True:
             e0 = edges[j]
@@ -295,18 +298,18 @@ def sample_integrals(t, edges, mean, anti, total, out, block_ns, step_ns, tk):
             end = b if b < e1 else e1
             if s == e0 and end == e1:
                 for r in range(nr):
-                    out[i, r] += total[j, r]
+                    acc[r] += total[j, r]
             else:
                 half = 0.5 * (e1 - e0) / NS
                 if s == e0:
                     for r in range(nr):
                         h0[r] = 0.0
                 elif not cached:
-                    _antiderivative_at(anti, j, s, e0, e1, block_ns, step_ns, tk, h0)
-                _antiderivative_at(anti, j, end, e0, e1, block_ns, step_ns, tk, h1)
+                    _antiderivative_at(anti, j, s, e0, e1, block_ns, tk, h0)
+                _antiderivative_at(anti, j, end, e0, e1, block_ns, tk, h1)
                 dt = (end - s) / NS
                 for r in range(nr):
-                    out[i, r] += mean[j, r] * dt + half * (h1[r] - h0[r])
+                    acc[r] += mean[j, r] * dt + half * (h1[r] - h0[r])
             cached = False
             if end == b:
                 if b < e1:
@@ -318,6 +321,9 @@ def sample_integrals(t, edges, mean, anti, total, out, block_ns, step_ns, tk):
                 break
             s = e1
             j += 1
+        for r in range(3):
+            out_w[i, r] = acc[r]
+            out_f[i, r] = acc[3 + r]
 
 
 @njit

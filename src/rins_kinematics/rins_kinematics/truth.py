@@ -738,10 +738,9 @@ class VehicleTruth:
         half = (0.5 * np.diff(edges) / NS)[:, None]
         mean = np.ascontiguousarray(coef[:, :, 0])
         total = mean * (2.0 * half) + half * h1
-        out = np.empty((len(t) - 1, 6))
+        dth, dv = np.empty((len(t) - 1, 3)), np.empty((len(t) - 1, 3))
         cheb.sample_integrals(t, edges, mean, np.ascontiguousarray(anti.transpose(0, 2, 1)),
-                              total, out, self.block_ns, cheb.GRID_NS, self._grid)
-        dth, dv = out[:, :3], out[:, 3:]
+                              total, dth, dv, self.block_ns, self._grid)
         if self._lever:
             w = np.empty((len(t), 3))
             cheb.left_values(t, edges, np.ascontiguousarray(coef[:, :3].transpose(0, 2, 1)), w)

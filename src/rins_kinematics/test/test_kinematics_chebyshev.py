@@ -42,10 +42,11 @@ def test_sample_integrals_are_exact_across_blocks_and_breakpoints(rate_hz, grid)
     anti, h1 = cheb.antiderivative(coef)
     half = (0.5 * np.diff(edges) / NS)[:, None]
     mean = np.ascontiguousarray(coef[:, :, 0])
-    out = np.empty((len(t) - 1, 6))
+    out_w, out_f = np.empty((len(t) - 1, 3)), np.empty((len(t) - 1, 3))
     tk = cheb.grid_table(NS, cheb.GRID_NS, n + 2) if grid else np.zeros((0, n + 2))
     cheb.sample_integrals(t, edges, mean, np.ascontiguousarray(anti.transpose(0, 2, 1)),
-                          mean * 2.0 * half + half * h1, out, NS, cheb.GRID_NS, tk)
+                          mean * 2.0 * half + half * h1, out_w, out_f, NS, tk)
+    out = np.concatenate([out_w, out_f], axis=1)
     ref = np.array([_exact(a, b) for a, b in zip(t[:-1], t[1:])])
     np.testing.assert_allclose(out, ref, rtol=0, atol=2e-14 * max(1.0, 1.0 / rate_hz))
 

@@ -9,7 +9,7 @@ imu:
   # RINS is built on (values and their justification: docs/imu.md, "navgrade").
   rate_hz: 100.0
   seed: 1
-  lever_arm_m: [0.0, 0.0, 0.0]               # navgrade's residual offset is not modelled on a moving vehicle yet
+  lever_arm_m: [0.0, 0.0, 0.0]               # zero here (the ship figures are without it); a lever arm under way is modelled in batch and run alike
   gyro:
     bias_deg_h: [0.003, -0.002, 0.0025]        # residual constant bias after calibration
     bias_sigma_deg_h: 0.001                    # turn-on to turn-on repeatability (drawn)
