@@ -289,6 +289,19 @@ def sample_integrals(t, edges, mean, anti, total, out_w, out_f, block_ns, tk):
     for i in range(t.shape[0] - 1):
         a = t[i]
         b = t[i + 1]
+        e1 = edges[j + 1]
+        if cached and b < e1:
+            # the usual sample: inside the block whose antiderivative at its start is in
+            # h0; the general loop below would form the same numbers
+            _antiderivative_at(anti, j, b, edges[j], e1, block_ns, tk, h1)
+            dt = (b - a) / NS
+            half = 0.5 * (e1 - edges[j]) / NS
+            for r in range(3):
+                out_w[i, r] = mean[j, r] * dt + half * (h1[r] - h0[r])
+                out_f[i, r] = mean[j, 3 + r] * dt + half * (h1[3 + r] - h0[3 + r])
+            for r in range(nr):
+                h0[r] = h1[r]
+            continue
         for r in range(nr):
             acc[r] = 0.0
         s = a
