@@ -1,10 +1,12 @@
 """The linear error model against the simulation on a ship (prints; never asserts).
 
-    python bench/bench_vehicle_analytic.py [--duration 24h] [--scenario NAME ...]
+    python bench/bench_vehicle_analytic.py [--duration DUR] [--scenario NAME ...]
 
 Issue 13's target: "Linear model vs simulation on ship-transit with every deterministic
 error of navgrade: within 1 % of the peak over 24 h". For each scenario (default
-``ship-transit`` and ``ship-moored``) every noise term of the sensor specification is set
+``ship-transit``, ``ship-moored`` and :data:`POLAR`, ``polar-transit`` with navgrade's
+errors: over the pole the model runs in ECEF, :mod:`rins_analytic.ecef`; each over its
+own duration unless ``--duration``) every noise term of the sensor specification is set
 to 0 (:data:`rins_imu_sim.config.NOISE_TERMS`: ARW, VRW, bias instabilities, rate random
 walk, quantization); what remains is every deterministic error of ``navgrade`` (random
 constants drawn from ``imu.seed`` as the simulation draws them, temperature terms on),
@@ -39,6 +41,29 @@ def truth_alignment() -> tuple[str, ...]:
     return ("ins.alignment=truth",) if SECTION.child("alignment") is not None else ()
 
 
+#: The pseudo-scenario name of ``polar-transit`` carrying ``ship-transit``'s IMU (navgrade).
+POLAR = "polar-navgrade"
+
+
+def load(name: str, sets: tuple[str, ...], duration: str | None):
+    """The scenario ``name`` (or :data:`POLAR`) with ``sets`` and ``duration``."""
+    if name != POLAR:
+        return load_scenario(name, sets, duration)
+    import copy
+
+    from rins_common.config import parse_duration, set_dotted
+    from rins_tools.scenario import from_dict, parse_set
+
+    data = copy.deepcopy(dict(load_scenario("polar-transit").values))
+    data["imu"] = copy.deepcopy(load_scenario("ship-transit").values["imu"])
+    data["description"] = "polar-transit with navgrade's IMU errors"
+    for item in sets:
+        set_dotted(data, *parse_set(item))
+    if duration is not None:
+        data["duration_s"] = parse_duration(duration)
+    return from_dict(POLAR, data)
+
+
 def compare(name: str, duration: str | None, sets: tuple[str, ...] = ()) -> dict:
     """Linear model vs simulation for one scenario with its noise off.
 
@@ -47,7 +72,7 @@ def compare(name: str, duration: str | None, sets: tuple[str, ...] = ()) -> dict
     """
     from rins_tools.batch import simulate
 
-    sc = load_scenario(name, NOISE_OFF + truth_alignment() + tuple(sets), duration)
+    sc = load(name, NOISE_OFF + truth_alignment() + tuple(sets), duration)
     c0 = time.process_time()
     lin = an.run_linear_model(sc)
     c1 = time.process_time()
@@ -67,17 +92,18 @@ def compare(name: str, duration: str | None, sets: tuple[str, ...] = ()) -> dict
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", default="24h")
+    ap.add_argument("--duration", default=None,
+                    help="default: each scenario's own (24 h; polar-transit 12 h)")
     ap.add_argument("--scenario", action="append", default=None)
     args = ap.parse_args()
-    names = args.scenario or ["ship-transit", "ship-moored"]
-    print(f"== linear model vs simulation, navgrade deterministic errors (noise off), "
-          f"{args.duration} ==")
+    names = args.scenario or ["ship-transit", "ship-moored", POLAR]
+    print("== linear model vs simulation, navgrade deterministic errors (noise off), "
+          f"{args.duration or 'own duration'} ==")
     for name in names:
         r = compare(name, args.duration)
         parts = [f"{ax} peak {r[ax][0]:8.2f} m, |lin-M&S| {r[ax][1]:.3g} m = "
                  f"{100 * r[ax][1] / r[ax][0]:.3f} %" for ax in ("E", "N", "radial")]
-        print(f"{name:13s} " + " | ".join(parts)
+        print(f"{name:14s} " + " | ".join(parts)
               + f"  (CPU linear {r['cpu_linear']:.1f} s, simulation {r['cpu_sim']:.1f} s)")
 
 

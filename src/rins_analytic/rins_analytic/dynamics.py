@@ -201,7 +201,7 @@ def moving_error_dynamics(lat_rad: ArrayLike, height_m: ArrayLike, vel_n: ArrayL
     F[:, DV, PHI] = skew(f)
     F[:, DV, DV] = -skew(2.0 * w_ie + w_en)
     F[:, DV, :] += np.matmul(skew(v), 2.0 * d_ie + d_en)
-    dg_dh, dg_dlat = _gravity_gradients_v(lat, h)
+    dg_dh, dg_dlat = gravity_gradients_v(lat, h)
     F[:, 5, 8] -= dg_dh
     F[:, 5, 6] -= dg_dlat
     F[:, 6, 4] = 1.0 / rm_h
@@ -236,7 +236,7 @@ def _rate_errors(lat: NDArray, rm_h: NDArray, rn_h: NDArray, v: NDArray
     return d_ie, d_en
 
 
-def _gravity_gradients_v(lat: NDArray, h: NDArray) -> tuple[NDArray, NDArray]:
+def gravity_gradients_v(lat: NDArray, h: NDArray) -> tuple[NDArray, NDArray]:
     """:func:`_gravity_gradients` for arrays of latitude and height."""
     dg_dh = earth.normal_gravity(lat, h + 0.5) - earth.normal_gravity(lat, h - 0.5)
     dlat = 1e-4

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from rins_common import earth
 from rins_common.gravity_field import GravityField
 from rins_common.site import Site
 from rins_common.timing import stamps_of
@@ -36,9 +37,15 @@ class GravityInput:
         IMU samples per grid step.
     vehicle : rins_kinematics.vehicle.Vehicle, optional
         A moving vehicle: the field along its track.
+    frame : {"enu", "ecef"}
+        The increments' frame (``ecef`` with a vehicle: ``C_e_n dg_n`` at the step's middle,
+        :mod:`rins_analytic.ecef`).
     """
 
-    def __init__(self, site: Site, rate_hz: float, m: int, vehicle=None):
+    def __init__(self, site: Site, rate_hz: float, m: int, vehicle=None, frame: str = "enu"):
+        if frame not in ("enu", "ecef") or (frame == "ecef" and vehicle is None):
+            raise ValueError(f"frame must be 'enu', or 'ecef' with a vehicle, got {frame!r}")
+        self.frame = frame
         self.field = GravityField(site.gravity)
         self.site = site
         self.rate_hz = float(rate_hz)
@@ -60,7 +67,10 @@ class GravityInput:
             return np.broadcast_to(self._static, (len(k0), 3))
         t0, t1 = stamps_of(self.rate_hz, k0), stamps_of(self.rate_hz, k1)
         st = self.vehicle.state((t0 + t1) // 2)
-        return -self.field.disturbance_n(st.lat_rad, st.lon_rad, st.height_m)
+        force_n = -self.field.disturbance_n(st.lat_rad, st.lon_rad, st.height_m)
+        if self.frame == "enu":
+            return force_n
+        return np.einsum("kij,kj->ki", earth.dcm_earth_n(st.lat_rad, st.lon_rad), force_n)
 
     def _increments(self, k0: NDArray, k1: NDArray) -> NDArray:
         out = np.zeros((len(k0), 6))

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rins_common import earth
-from rins_common.rotation import quat_conj, quat_mul, quat_rotate
+from rins_common.rotation import dcm_to_quat, quat_conj, quat_mul, quat_rotate
 from rins_common.site import Site
 from rins_common.timing import sample_times_ns
 from rins_common.units import NS
@@ -108,15 +108,23 @@ class TruthSamples:
         The positions the INS compensates (``ins.accel_position_*_m`` with
         ``ins.lever_arm_compensation``); the error input is then the lever-arm increment of
         the positions' difference (module doc). None: no compensation.
+    frame : {"enu", "ecef"}
+        The frame the attitude rotates into: ENU at the vehicle's position (the default)
+        or, on a moving vehicle, ECEF (``rot_e_imu = C_e_n rot_n_imu``, smooth through the
+        poles where ENU is not: :mod:`rins_analytic.ecef`).
     """
 
     def __init__(self, schedule, site: Site, rate_hz: float,
                  lever_arm_m: ArrayLike = (0.0, 0.0, 0.0), vehicle=None,
-                 size_effect_m: ArrayLike | None = None, compensated_m: ArrayLike | None = None):
+                 size_effect_m: ArrayLike | None = None, compensated_m: ArrayLike | None = None,
+                 frame: str = "enu"):
         self.schedule = schedule
         self.site = site
         self.rate_hz = float(rate_hz)
         self.vehicle = vehicle
+        if frame not in ("enu", "ecef") or (frame == "ecef" and vehicle is None):
+            raise ValueError(f"frame must be 'enu', or 'ecef' with a vehicle, got {frame!r}")
+        self.frame = frame
         self.lever_arm_m = np.array(lever_arm_m, dtype=float).reshape(3)
         se = np.zeros((3, 3)) if size_effect_m is None else size_effect_m
         pos = accel_positions(self.lever_arm_m, se)
@@ -151,7 +159,10 @@ class TruthSamples:
         if self.vehicle is None:
             q_nv = np.broadcast_to(self.site.rot_n_vehicle, q_vi.shape)
         else:
-            q_nv = self.vehicle.state(tm).rot_n_vehicle
+            st = self.vehicle.state(tm)
+            q_nv = st.rot_n_vehicle
+            if self.frame == "ecef":
+                q_nv = quat_mul(dcm_to_quat(earth.dcm_earth_n(st.lat_rad, st.lon_rad)), q_nv)
         q = quat_mul(q_nv, q_vi)
         lever, steps = self._lever_input(t, dv, q)
         self._last = ((k0, k1), (t, dth, dv, q, lever, steps))
@@ -226,6 +237,8 @@ class NavErrorInputs:
         lever arm, see ``__init__``).
     compensated_m : (3, 3) array_like, optional
         The accelerometer positions the INS compensates (:class:`TruthSamples`).
+    frame : {"enu", "ecef"}
+        The frame of the increments (:class:`TruthSamples`; ``ecef`` needs a vehicle).
 
     The lever-arm specific force of the truth (:meth:`TruthSamples.lever_dv`) is an
     error: it is added to the accelerometer input.
@@ -236,7 +249,7 @@ class NavErrorInputs:
 
     def __init__(self, schedule, site: Site, imu: ImuConfig, samples_per_step: int,
                  truth: TruthSamples | None = None, vehicle=None,
-                 compensated_m: ArrayLike | None = None):
+                 compensated_m: ArrayLike | None = None, frame: str = "enu"):
         self.schedule = schedule
         self.site = site
         self.imu = imu
@@ -244,7 +257,7 @@ class NavErrorInputs:
         self.m = int(samples_per_step)
         self._truth = truth if truth is not None else TruthSamples(
             schedule, site, self.rate_hz, imu.lever_arm_m, vehicle, imu.accel.size_effect_m,
-            compensated_m)
+            compensated_m, frame)
         # a moving vehicle's motion does not repeat with the cycle; with a lever arm the
         # velocity step of a turn ending on the cycle boundary belongs to the next
         # cycle's first sample, which the first cycle (starting at rest) lacks: periodic

@@ -81,19 +81,28 @@ def vehicle_base_steps(vehicle, t_ns: NDArray, vertical: str, height_ref_m: floa
                        ) -> BaseSteps:
     """:class:`BaseSteps` of the grid steps ``[t_ns[k], t_ns[k+1]]`` (K+1 boundaries)."""
     t = np.asarray(t_ns, dtype=np.int64)
-    t0 = t[:-1] / NS
-    T = np.diff(t) / NS
     mid = t[:-1] + (t[1:] - t[:-1]) // 2
     s = vehicle.state(mid)
-    nodes = t0[:, None] + T[:, None] * (0.5 * (_GL_X[None, :] + 1.0))
-    sn = vehicle.state(np.round(nodes.ravel() * NS).astype(np.int64))
-    f_n = quat_rotate(sn.rot_n_vehicle, sn.f_v).reshape(len(T), FORCE_NODES, 3)
-    f_mean = 0.5 * np.einsum("kqj,q->kj", f_n, _GL_W)
-    held = np.zeros((len(T), 2))
+    f_mean = step_mean_force(vehicle, t)
+    held = np.zeros((len(mid), 2))
     if vertical == VERTICAL_HOLD:
         held[:, 0] = -s.vel_n[:, 2]
         held[:, 1] = height_ref_m - s.height_m
     return BaseSteps(s.lat_rad, s.height_m, s.vel_n, f_mean, held)
+
+
+def step_mean_force(vehicle, t_ns: NDArray, frame: str = "enu") -> NDArray:
+    """Mean specific force (K, 3) [m/s^2] over the steps ``[t_ns[k], t_ns[k+1]]`` (K+1
+    boundaries), :data:`FORCE_NODES`-node Gauss-Legendre of the vehicle's exact state: in
+    ENU at the position (``frame="enu"``) or ECEF (``"ecef"``, :mod:`rins_analytic.ecef`)."""
+    t = np.asarray(t_ns, dtype=np.int64)
+    T = np.diff(t) / NS
+    nodes = t[:-1, None] / NS + T[:, None] * (0.5 * (_GL_X[None, :] + 1.0))
+    sn = vehicle.state(np.round(nodes.ravel() * NS).astype(np.int64))
+    f = quat_rotate(sn.rot_n_vehicle, sn.f_v)
+    if frame == "ecef":
+        f = np.einsum("kij,kj->ki", earth.dcm_earth_n(sn.lat_rad, sn.lon_rad), f)
+    return 0.5 * np.einsum("kqj,q->kj", f.reshape(len(T), FORCE_NODES, 3), _GL_W)
 
 
 def step_matrices(Fa: NDArray, h: float) -> tuple[NDArray, NDArray]:
@@ -278,6 +287,6 @@ def position_errors_along(vehicle, t_ns: NDArray, states: NDArray
             states[:, I_DH])
 
 
-__all__ = ["BaseSteps", "vehicle_base_steps", "step_length_s", "step_matrices", "noise_steps",
+__all__ = ["BaseSteps", "vehicle_base_steps", "step_mean_force", "step_length_s", "step_matrices", "noise_steps",
            "recursion", "MovingErrorModel", "position_errors_along", "TAYLOR_TERMS",
            "FORCE_NODES"]

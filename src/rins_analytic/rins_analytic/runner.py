@@ -16,7 +16,6 @@ from numpy.typing import NDArray
 
 from rins_common import earth
 from rins_common.conventions import VERTICAL_HOLD
-from rins_common.errors import UserError
 from rins_common.rotation import quat_conj, quat_rotate
 from rins_common.site import Site
 from rins_common.timing import stamps_of
@@ -36,6 +35,7 @@ from .dynamics import (
     LinearErrorModel,
     position_errors_m,
 )
+from .ecef import EcefErrorModel
 from .gravity_input import GravityInput
 from .inputs import NavErrorInputs, deterministic_config, samples_per_step
 from .moving import MovingErrorModel, position_errors_along
@@ -100,7 +100,7 @@ class LinearModelResult:
 
 
 def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 1.0,
-                     chunk_steps: int = 21600) -> LinearModelResult:
+                     chunk_steps: int = 21600, frame: str | None = None) -> LinearModelResult:
     """The linear error model over a whole scenario (every deterministic IMU error term).
 
     Parameters
@@ -115,12 +115,12 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
         Grid step [s]; rounded to whole IMU samples.
     chunk_steps : int
         Grid steps per vectorised chunk (bounds memory; the result does not depend on it).
-
-    Raises
-    ------
-    rins_common.errors.UserError
-        A track that comes within :data:`POLE_MARGIN_DEG` of a pole (the error state's
-        longitude and ENU frame are singular there).
+    frame : {None, "enu", "ecef"}
+        The moving-base model's frame: ``enu`` the paper's form
+        (:mod:`rins_analytic.moving`), ``ecef`` the Earth-frame form valid through the
+        poles (:mod:`rins_analytic.ecef`); None (default): ``ecef`` for a track that comes
+        within :data:`POLE_MARGIN_DEG` of a pole, where the ENU form is singular, else
+        ``enu``. Ignored for the static vehicle.
     """
     t_start = time.perf_counter()
     site, ins, imu = scenario.site, scenario.ins, scenario.imu
@@ -136,20 +136,25 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     # (turntable.geometry.*, imu.mounting_misalignment_arcsec): when and where the sensor
     # errors point
     block = scenario.turntable.block_schedule(imu.mounting_misalignment_arcsec)
+    polar = vehicle is not None and (frame == "ecef" or (
+        frame is None and nears_pole(vehicle, stamps_of(rate, np.array([0, n_samples])))))
     inputs = NavErrorInputs(block, site, deterministic_config(imu), m,
-                            vehicle=vehicle, compensated_m=compensated)
+                            vehicle=vehicle, compensated_m=compensated,
+                            frame="ecef" if polar else "enu")
     knots = np.arange(0, n_full + 1, dtype=np.int64) * m
     if rem:
         knots = np.append(knots, n_samples)
     t_ns = stamps_of(rate, knots)       # grid times = stamps of every m-th sample
     # the truth's actual gravity against the INS's normal gravity (site.gravity.*)
-    gravity = GravityInput(site, rate, m, vehicle)
-    if vehicle is None:
+    gravity = GravityInput(site, rate, m, vehicle, frame="ecef" if polar else "enu")
+    if polar:
+        x, north, east, up = _run_ecef(vehicle, ins, _WithGravity(inputs, gravity), t_ns,
+                                       n_full, rem, chunk_steps)
+    elif vehicle is None:
         x = _run_static(site, ins, _WithGravity(inputs, gravity), m / rate, n_full, rem,
                         chunk_steps)
         north, east, up = position_errors_m(site, x)
     else:
-        _check_pole(vehicle, t_ns)
         x = _run_moving(vehicle, ins, _WithGravity(inputs, gravity), rate, m, t_ns, n_full,
                         rem, chunk_steps)
         north, east, up = position_errors_along(vehicle, t_ns, x)
@@ -196,7 +201,8 @@ def attitude_error_vehicle(scenario, result: LinearModelResult) -> NDArray:
             - encoder_attitude_error(angles, d_angles))
 
 
-#: Closest approach to a pole the linear model accepts [deg of latitude].
+#: Closest approach to a pole [deg of latitude] below which the linear model runs in ENU
+#: (:func:`run_linear_model`'s ``frame``; nearer, the ENU form's ``tan L`` terms grow).
 POLE_MARGIN_DEG: float = 1.0
 
 
@@ -209,14 +215,13 @@ def moving_vehicle(scenario) -> Vehicle | None:
     return Vehicle(cfg, scenario.site)
 
 
-def _check_pole(vehicle: Vehicle, t_ns: NDArray) -> None:
-    lat = vehicle.state(t_ns[:: max(1, len(t_ns) // 4000)]).lat_rad
-    top = float(np.max(np.abs(lat)))
-    if top > (90.0 - POLE_MARGIN_DEG) * DEG:
-        raise UserError(
-            f"vehicle: the track reaches latitude {top / DEG:.2f} deg; the linear error model "
-            f"(latitude/longitude errors in the ENU frame) is singular at the poles; allowed: "
-            f"tracks that stay below {90.0 - POLE_MARGIN_DEG:g} deg of latitude")
+def nears_pole(vehicle: Vehicle, span_ns: NDArray) -> bool:
+    """True when the track comes within :data:`POLE_MARGIN_DEG` of a pole over
+    ``span_ns`` = (start, end) (sampled every 10 s: the margin is 111 km, 4 h at 15 kn)."""
+    t = np.arange(int(span_ns[0]), int(span_ns[1]) + 1, 10 * NS, dtype=np.int64)
+    t = np.append(t, int(span_ns[1]))
+    top = float(np.max(np.abs(vehicle.state(t).lat_rad)))
+    return top > (90.0 - POLE_MARGIN_DEG) * DEG
 
 
 class _WithGravity:
@@ -253,6 +258,23 @@ def _run_static(site: Site, ins, inputs: NavErrorInputs, h: float, n_full: int, 
     return np.concatenate(states)
 
 
+def _run_ecef(vehicle: Vehicle, ins, inputs, t_ns: NDArray, n_full: int, rem: int,
+              chunk_steps: int) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """The Earth-frame model (:class:`rins_analytic.ecef.EcefErrorModel`): states (K+1, 9)
+    in the ENU layout and the north, east, up errors [m] (the contract's convention)."""
+    model = EcefErrorModel(vehicle, ins.vertical, initial_state(vehicle.site, ins),
+                           held_to_site=not getattr(ins, "external_height", False))
+    states = [model.x[None, :].copy()]
+    for j0 in range(0, n_full, chunk_steps):
+        j1 = min(n_full, j0 + chunk_steps)
+        states.append(model.step(inputs.steps(j0, j1), t_ns[j0:j1 + 1]))
+    if rem:
+        states.append(model.step(inputs.partial(n_full, rem), t_ns[n_full:n_full + 2]))
+    x_e = np.concatenate(states)
+    north, east, up = model.contract_position(t_ns, x_e)
+    return model.to_enu(t_ns, x_e), north, east, up
+
+
 def _run_moving(vehicle: Vehicle, ins, inputs: NavErrorInputs, rate: float, m: int,
                 t_ns: NDArray, n_full: int, rem: int, chunk_steps: int) -> NDArray:
     """The moving-base model (:class:`rins_analytic.moving.MovingErrorModel`)."""
@@ -272,4 +294,4 @@ def _run_moving(vehicle: Vehicle, ins, inputs: NavErrorInputs, rate: float, m: i
 
 __all__ = ["initial_state", "LinearModelResult", "run_linear_model", "moving_vehicle",
            "attitude_error_vehicle",
-           "POLE_MARGIN_DEG"]
+           "nears_pole", "POLE_MARGIN_DEG"]

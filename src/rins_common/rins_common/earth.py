@@ -131,6 +131,30 @@ def position_ecef(lat_rad: ArrayLike, lon_rad: ArrayLike, height_m: ArrayLike = 
                      (rn_h * (1.0 - E2) + h) * np.sin(lat)], axis=-1)
 
 
+def geodetic_from_ecef(pos_e: ArrayLike) -> tuple[NDArray, NDArray, NDArray]:
+    """Geodetic latitude, longitude [rad] and height [m] of ECEF points (..., 3) [m].
+
+    The inverse of :func:`position_ecef`: ``tan L = (z + e^2 N(L) sin L) / p`` with
+    ``p = sqrt(x^2 + y^2)``, iterated from the geocentric latitude; near the surface each
+    iteration gains a factor ``e^2 h / a`` and more, so six reach 1e-15 rad for heights
+    below 100 km. The height is ``p cos L + (z + e^2 N sin L) sin L - N`` (stable at
+    every latitude; 3e-9 m of rounding at 6400 km). Valid at the poles (``p = 0``: L = +-90 deg,
+    longitude 0).
+    """
+    r = np.asarray(pos_e, dtype=float)
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    p = np.hypot(x, y)
+    lat = np.arctan2(z, p * (1.0 - E2))
+    for _ in range(6):
+        sl = np.sin(lat)
+        rn = A / np.sqrt(1.0 - E2 * sl * sl)
+        lat = np.arctan2(z + E2 * rn * sl, p)
+    sl, cl = np.sin(lat), np.cos(lat)
+    rn = A / np.sqrt(1.0 - E2 * sl * sl)
+    h = p * cl + (z + E2 * rn * sl) * sl - rn
+    return lat, np.arctan2(y, x), h
+
+
 def dcm_earth_n(lat_rad: ArrayLike, lon_rad: ArrayLike) -> NDArray:
     """Rotation matrices ENU -> ECEF (..., 3, 3): the columns are the E, N, U unit vectors
     in ECEF axes at the point."""

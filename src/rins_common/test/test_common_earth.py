@@ -67,3 +67,17 @@ def test_site_pose_in_map_and_earth_to_map():
     # map's up axis in ECEF is the ellipsoid normal at the site
     assert_allclose(quat_rotate(q_em, [0.0, 0.0, 1.0]),
                     earth.dcm_earth_n(site.lat_rad, site.lon_rad)[:, 2], atol=1e-15)
+
+
+def test_geodetic_from_ecef_inverts_position_ecef():
+    """Round trip over random points from -10 km to 100 km and at both poles: latitude and
+    longitude (times cos L) to 1e-15 rad, height to 1e-8 m (rounding at 6400 km)."""
+    rng = np.random.default_rng(3)
+    lat = rng.uniform(-np.pi / 2, np.pi / 2, 20000)
+    lon = rng.uniform(-np.pi, np.pi, 20000)
+    h = rng.uniform(-1e4, 1e5, 20000)
+    lat[:2], lon[:2] = (np.pi / 2, -np.pi / 2), 0.0
+    L, lam, H = earth.geodetic_from_ecef(earth.position_ecef(lat, lon, h))
+    assert np.abs(L - lat).max() < 1e-15
+    assert np.abs(np.angle(np.exp(1j * (lam - lon))) * np.cos(lat)).max() < 1e-15
+    assert np.abs(H - h).max() < 1e-8

@@ -5,7 +5,8 @@ nonlinear navigation equations; the per-step discretisation against ``scipy.lina
 and Van Loan; the moving path on a calm moored ship (no sea, heading east: the static
 test stand in other clothes) against today's static model; and the model against the
 simulation (the batch engine) on ``ship-moored`` and ``ship-transit`` with every
-deterministic error of ``navgrade``, and on ``ideal`` with a large lever arm.
+deterministic error of ``navgrade``, on ``ideal`` with a large lever arm, and through the
+pole (the Earth-frame form, against the simulation and against the ENU form on a ship).
 """
 from __future__ import annotations
 
@@ -19,7 +20,6 @@ from rins_analytic import moving as mv
 from rins_analytic.dynamics import error_dynamics, moving_error_dynamics, van_loan_noise
 from rins_analytic.runner import moving_vehicle
 from rins_common import earth
-from rins_common.errors import UserError
 from rins_common.rotation import quat_to_dcm, skew
 from rins_common.units import NS
 from rins_imu_sim.config import NOISE_TERMS
@@ -170,9 +170,65 @@ def test_moving_covariance_of_a_random_bias_is_sigma2_times_responses2():
     assert np.abs(cov - expect).max() < 1e-9 * np.abs(expect).max()
 
 
-def test_the_linear_model_refuses_the_pole():
-    with pytest.raises(UserError, match="latitude"):
-        an.run_linear_model(load_scenario("polar-transit", duration="1h"))
+#: polar-transit started 0.05 deg from the North Pole (5.6 km: crossed at 12 min) with
+#: deterministic errors of each kind (navgrade's size), for a short crossing.
+POLE_SETS = ["site.latitude_deg=89.95", "imu.gyro.bias_deg_h=[0.003,-0.002,0.0025]",
+             "imu.gyro.scale_factor_ppm=[3,-2,4]", "imu.gyro.misalignment_arcsec.xz=-4",
+             "imu.accel.bias_ug=[30,-20,25]", "imu.accel.scale_factor_ppm=[40,-30,50]"]
+
+
+def test_the_linear_model_crosses_the_pole():
+    """A track over the pole runs the Earth-frame model (rins_analytic.ecef; the ENU form
+    is singular there) and equals the simulation in the contract's convention (latitude
+    and longitude differences, nonlinear at the pole itself: the model converts its INS
+    position exactly, as the INS's errors are computed). 40 min through the pole: measured
+    E / N / radial 0.017 / 0.003 / 0.008 % of the peaks (bench_vehicle_analytic, 12 h:
+    0.025 / 0.065 / 0.021 %); asserted 0.5 %, far below the 20 % by which the displacement
+    and the contract's longitude difference part at the crossing."""
+    r = _compare("polar-transit", POLE_SETS, "40min")
+    for ax, (peak, rel) in r.items():
+        assert peak > 1.0, (ax, peak)
+        assert rel < 5e-3, (ax, rel)
+
+
+def test_ecef_and_enu_models_agree_on_a_ship():
+    """The two forms of the moving-base model are the same first-order equations: on
+    ship-transit (navgrade's deterministic errors, 1 h) they differ by the ENU form's
+    neglected radius derivatives (``e^2`` of terms ``v / R`` small) and the held channel's
+    step-start values (module doc of rins_analytic.ecef); measured 6e-5 of the peak;
+    asserted 2e-4."""
+    sc = load_scenario("ship-transit", NOISE_OFF, "1h")
+    a = an.run_linear_model(sc, frame="enu")
+    b = an.run_linear_model(sc, frame="ecef")
+    peak = max(np.abs(a.north_m).max(), np.abs(a.east_m).max())
+    assert peak > 100.0
+    assert np.abs(a.north_m - b.north_m).max() < 2e-4 * peak
+    assert np.abs(a.east_m - b.east_m).max() < 2e-4 * peak
+    assert_allclose(b.states[:, 0:3], a.states[:, 0:3], atol=2e-4 * np.abs(a.states[:, 0:3]).max())
+    # the model chooses ENU here and ECEF over the pole
+    assert_allclose(an.run_linear_model(sc).north_m, a.north_m, rtol=0, atol=0)
+
+
+def test_gravity_gradient_in_ecef():
+    """``Gamma`` (rins_analytic.ecef) against central differences of the INS's gravity
+    ``-gamma(L, h) u`` through an exact ECEF-to-geodetic conversion, at the equator, mid
+    latitude, near and at the pole: within 1e-7 of |Gamma| (the differences' truncation
+    at +-50 m is ``(50 m / R)^2``, 6e-11)."""
+    from rins_analytic.ecef import gravity_gradient_e
+
+    def g_e(r):
+        lat, lon, h = earth.geodetic_from_ecef(r)
+        return -earth.normal_gravity(lat, h)[..., None] * earth.dcm_earth_n(lat, lon)[..., 2]
+
+    for lat_deg, lon_deg, h in ((0.0, 10.0, 0.0), (36.0, 127.0, 30.0), (89.999, -40.0, 5.0),
+                                (90.0, 0.0, 0.0)):
+        lat, lon = np.radians(lat_deg), np.radians(lon_deg)
+        r0 = earth.position_ecef(lat, lon, h)
+        d = 50.0
+        num = np.stack([(g_e(r0 + d * e) - g_e(r0 - d * e)) / (2 * d) for e in np.eye(3)],
+                       axis=-1)
+        gam = gravity_gradient_e(lat, lon, h)[0]
+        assert np.abs(gam - num).max() < 1e-7 * np.abs(gam).max(), (lat_deg, gam - num)
 
 
 def test_vehicle_attitude_enters_the_inputs():
@@ -251,3 +307,17 @@ def test_analyze_runs_on_a_ship():
     assert "vehicle.motion moored" in rows["closed form note"]
     assert a.sigma is not None and a.sigma.north_m[-1] > 0
     assert np.isfinite(a.linear.north_m).all()
+
+
+def test_analyze_runs_over_the_pole():
+    """``analyze`` on a track over the pole: finite position errors from the Earth-frame
+    model through the crossing, and the 1-sigma row says why it is not computed (the
+    tracker's moving-base model is the ENU form) instead of failing."""
+    from rins_tools.commands.analyze import analyze
+
+    sc = load_scenario("polar-transit", POLE_SETS + ["imu.gyro.arw_deg_rth=0.001"], "20min")
+    a = analyze(sc, with_ms=False)
+    rows = dict(a.rows)
+    assert a.sigma is None and "not computed" in rows["1-sigma lat / lon error"]
+    assert np.isfinite(a.linear.north_m).all() and np.isfinite(a.linear.east_m).all()
+    assert np.abs(a.linear.north_m).max() > 1.0

@@ -177,10 +177,16 @@ def sigma_curve(scenario, step_s: float = 60.0) -> tuple[Curve | None, str]:
     """1-sigma latitude/longitude error [m] every ``step_s`` from the covariance tracker
     (None when the scenario has no stochastic term)."""
     from rins_analytic.covariance import CovarianceTracker
+    from rins_analytic.runner import POLE_MARGIN_DEG, moving_vehicle, nears_pole
 
     tracker = CovarianceTracker.from_scenario(scenario, moving_base=True)
     if not tracker.enabled:
         return None, ""
+    vehicle = moving_vehicle(scenario)
+    if vehicle is not None and nears_pole(vehicle, np.array([0, round(scenario.duration_s * NS)])):
+        return None, (f"not computed: the track comes within {POLE_MARGIN_DEG:g} deg of a pole, "
+                      "where the covariance tracker's moving-base model (ENU) is singular; the "
+                      "linear model above runs in ECEF there (docs/analytic.md)")
     t0 = time.perf_counter()
     t_s = np.arange(step_s, float(scenario.duration_s) + 1e-9, step_s)
     cov = tracker.position_covariances_enu(np.round(t_s * NS).astype(np.int64))
@@ -224,6 +230,8 @@ def table_rows(a: Analysis) -> list[tuple[str, str]]:
         rows.append(("final 1-sigma lat / lon error",
                      f"{a.sigma.north_m[-1]:.4g} m / {a.sigma.east_m[-1]:.4g} m; "
                      f"{a.sigma_note}; computed in {a.sigma.wall_s:.2f} s"))
+    elif a.sigma_note:
+        rows.append(("1-sigma lat / lon error", a.sigma_note))
     return rows
 
 
