@@ -24,7 +24,8 @@ from rins_common.conventions import (
     VERTICAL_HOLD,
 )
 from rins_common.site import Site
-from rins_common.timing import sample_counts, stamps_of
+from rins_common.timing import sample_counts, sample_index, stamps_of
+from rins_common.units import NS
 from rins_imu_sim.config import (
     GAUSS_MARKOV,
     NOISE_TERMS,
@@ -59,7 +60,7 @@ from .dynamics import (
 )
 from .inputs import NavErrorInputs, TruthSamples, samples_per_step
 from .moving import MovingErrorModel, noise_steps, recursion, step_length_s
-from .runner import moving_vehicle
+from .runner import POLE_MARGIN_DEG, moving_vehicle, nears_pole
 
 
 def _unit_configs(imu: ImuConfig) -> list[tuple[str, float, ImuConfig]]:
@@ -131,6 +132,11 @@ def noise_system(imu: ImuConfig, Ga: NDArray) -> NoiseSystem:
     return NoiseSystem(Ga @ Qw @ Ga.T, coloured_terms(imu), approximations)
 
 
+#: Grid steps computed at once for the published covariance with ``on_grid`` (1 min at
+#: the default 1 s step: about 50 ms of CPU on a ship, so a stamp costs an index).
+GRID_LOOKAHEAD: int = 60
+
+
 class CovarianceTracker:
     """Online covariance of the INS error from the scenario's 1-sigma values.
 
@@ -159,6 +165,13 @@ class CovarianceTracker:
     otherwise (the full 3x3 matrix is filled in both cases); :attr:`approximations`
     says why.
 
+    On a moving vehicle the published covariance (:meth:`__call__`, what the INS puts on
+    its fixes) is that of the last grid step ``<= t`` (``on_grid``): a step in between
+    would need the sensitivities of every constant and the vehicle's dynamics over a
+    partial step per stamp (tens of ms each), and a covariance changes over 1 s by less
+    than 1e-3 of itself after the first minute. The steps are computed
+    :data:`GRID_LOOKAHEAD` at a time and kept, so a stamp costs an index.
+
     Parameters
     ----------
     schedule : Schedule
@@ -173,7 +186,14 @@ class CovarianceTracker:
         A moving vehicle: the same moving-base dynamics as the linear model
         (:class:`rins_analytic.moving.MovingErrorModel`, one ``Phi_k``, ``Gamma_k``,
         ``Qd_k`` per grid step) and the block attitude ``rot_n_vehicle(t)
-        rot_vehicle_imu(t)``; None: the static vehicle at the site (today's tracker).
+        rot_vehicle_imu(t)``; None: the static vehicle at the site (today's tracker). A
+        track that comes within :data:`rins_analytic.runner.POLE_MARGIN_DEG` of a pole
+        within ``duration_s`` keeps the static vehicle (an :attr:`approximations` entry).
+    on_grid : bool, optional
+        Publish the covariance of the last grid step ``<= t`` (class doc); default True on
+        a moving vehicle, False on the static one (exact at every stamp).
+    duration_s : float
+        The span over which the track is checked against the poles [s].
 
     Examples
     --------
@@ -182,7 +202,13 @@ class CovarianceTracker:
     """
 
     def __init__(self, schedule, site: Site, imu: ImuConfig, vertical: str = VERTICAL_HOLD,
-                 step_s: float = 1.0, vehicle=None):
+                 step_s: float = 1.0, vehicle=None, on_grid: bool | None = None,
+                 duration_s: float = 86400.0):
+        pole = vehicle is not None and nears_pole(vehicle, np.array([0, round(duration_s * NS)]))
+        if pole:
+            vehicle = None
+        self.on_grid = vehicle is not None if on_grid is None else bool(on_grid)
+        self._grid_cache: tuple[int, NDArray] | None = None
         self.site = site
         self.rate_hz = float(imu.rate_hz)
         self.m = samples_per_step(self.rate_hz, step_s)
@@ -205,7 +231,11 @@ class CovarianceTracker:
         self._u_period: NDArray | None = None
         # noise: the active states augmented with the block-frame coloured states
         noise = noise_system(imu, self._model.G_active)
-        self.approximations: list[str] = noise.approximations
+        self.approximations: list[str] = list(noise.approximations)
+        if pole:
+            self.approximations.append(
+                f"the track comes within {POLE_MARGIN_DEG:g} deg of a pole, where the moving-base "
+                "model's ENU form is singular: the static vehicle at the site")
         self._schedule = schedule
         self._Qc, self._terms = noise.Qc, noise.coloured
         self._noise = bool(np.any(noise.Qc)) or bool(self._terms)
@@ -235,12 +265,14 @@ class CovarianceTracker:
         """
         return cls(scenario.turntable.joint_schedule(), scenario.site, scenario.imu,
                    scenario.ins.vertical, step_s,
-                   moving_vehicle(scenario) if moving_base else None)
+                   moving_vehicle(scenario) if moving_base else None,
+                   duration_s=float(scenario.duration_s))
 
     @classmethod
     def from_sections(cls, site: dict | None, turntable: dict | None, imu: dict | None,
                       vertical: str = VERTICAL_HOLD, step_s: float = 1.0,
-                      vehicle: dict | None = None) -> CovarianceTracker:
+                      vehicle: dict | None = None, duration_s: float = 86400.0
+                      ) -> CovarianceTracker:
         """Tracker from the ``site``, ``turntable``, ``imu`` (and ``vehicle``) mappings of a
         scenario (e.g. the YAML latched on ``/rins/scenario``), validated by their packages.
         Without ``vehicle`` (or with ``motion: static``) the vehicle is the static one;
@@ -254,7 +286,7 @@ class CovarianceTracker:
         st = Site.from_dict(site)
         vc = VehicleConfig.from_dict(vehicle)
         return cls(tt.joint_schedule(), st, ImuConfig.from_dict(imu), vertical, step_s,
-                   Vehicle(vc, st) if vc.moving else None)
+                   Vehicle(vc, st) if vc.moving else None, duration_s=duration_s)
 
     def seed(self, P0: ArrayLike) -> None:
         """Start from the error-state covariance ``P0`` (9, 9) (:data:`STATE_NAMES` order,
@@ -297,7 +329,15 @@ class CovarianceTracker:
         if not self._inputs:
             return np.zeros((j1 - j0, 6, 0))
         if self._input_period is None:
-            return np.stack([src.steps(j0, j1) for src in self._inputs], axis=-1)
+            # block by block, every unit input per block: they share one TruthSamples,
+            # which keeps the last block's truth (the vehicle's state, the truth
+            # increments), so it is computed once per block, not once per input
+            out = np.empty((j1 - j0, 6, len(self._inputs)))
+            for a in range(j0, j1, NavErrorInputs.BLOCK_STEPS):
+                b = min(j1, a + NavErrorInputs.BLOCK_STEPS)
+                for c, src in enumerate(self._inputs):
+                    out[a - j0:b - j0, :, c] = src.steps(a, b)
+            return out
         if self._u_period is None:
             p = self._input_period
             self._u_period = np.stack([src.steps(0, p) for src in self._inputs], axis=-1)
@@ -488,8 +528,32 @@ class CovarianceTracker:
 
     def position_covariance_enu(self, t_ns: int) -> NDArray:
         """ENU position covariance (3, 3) [m^2] at ``t_ns`` (E, N, U; the
-        ``NavSatFix.position_covariance`` order, row-major)."""
+        ``NavSatFix.position_covariance`` order, row-major); with ``on_grid`` at the last
+        grid step ``<= t_ns`` (class doc)."""
+        if self.on_grid:           # plain integers: a stamp costs an index (class doc)
+            return self._grid_enu(max(sample_index(self.rate_hz, int(t_ns)), 0) // self.m
+                                  ).copy()
         return self._enu(self._at(t_ns), t_ns)
+
+    def _grid_enu(self, j: int) -> NDArray:
+        """ENU position covariance (3, 3) at grid step ``j`` from the kept steps, computed
+        :data:`GRID_LOOKAHEAD` steps at a time (``on_grid``)."""
+        cache = self._grid_cache
+        if cache is not None and cache[0] <= j < cache[0] + len(cache[1]):
+            return cache[1][j - cache[0]]
+        if j < self._j:
+            raise ValueError(f"grid step {j} is before the tracker's state (step {self._j}); "
+                             "calls must not go back in time")
+        j0 = self._j
+        want = np.arange(j0 + 1, max(j, j0 + GRID_LOOKAHEAD) + 1, dtype=np.int64)
+        S0, P0 = self._S[None], self._P[None, :len(self.active), :len(self.active)]
+        S, P = self._advance(int(want[-1]), want)
+        steps = np.concatenate([[j0], want])
+        covs = self._enu_composed(np.concatenate([S0, S]), np.concatenate([P0, P]),
+                                  stamps_of(self.rate_hz, steps * self.m)
+                                  if self._vehicle is not None else None)
+        self._grid_cache = (j0, covs)
+        return covs[j - j0]
 
     def __call__(self, t_ns: int) -> tuple[NDArray, int] | None:
         """The INS node's covariance source (``rins_ins.node.CovarianceSource``):
@@ -504,6 +568,10 @@ class CovarianceTracker:
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
         out = np.empty((len(t), 3, 3))
         js, rs = self._locate(t)
+        if self.on_grid:
+            for i, j in enumerate(js):
+                out[i] = self._grid_enu(int(j))
+            return out
         on_grid = rs == 0
         i = 0
         while i < len(t):
@@ -523,4 +591,4 @@ class CovarianceTracker:
         return out
 
 
-__all__ = ["CovarianceTracker", "NoiseSystem", "noise_system"]
+__all__ = ["CovarianceTracker", "GRID_LOOKAHEAD", "NoiseSystem", "noise_system"]

@@ -48,7 +48,8 @@ def scenario_tracker(scenario):
     with ``ins.alignment: gyrocompass``: what the batch engine's bag publishes and what
     :func:`rins_tools.emulated_ins.covariance_model` builds from the latched scenario."""
     from rins_analytic.covariance import CovarianceTracker
-    tracker = CovarianceTracker.from_scenario(scenario)
+    # on a moving vehicle the moving-base dynamics, published at the last grid step
+    tracker = CovarianceTracker.from_scenario(scenario, moving_base=True)
     if scenario.ins.gyrocompass:
         vehicle = Vehicle(scenario.vehicle, scenario.site) if scenario.vehicle.moving else None
         tracker.seed(alignment_seed(scenario.site, scenario.turntable, scenario.ins,

@@ -12,8 +12,10 @@ process injects :func:`covariance_model` into :class:`rins_ins.node.InsNode`: wh
 latched ``/rins/scenario`` arrives the node calls it, and it builds the analytic model's
 :class:`rins_analytic.covariance.CovarianceTracker` from the scenario's ``site``,
 ``turntable`` and ``imu`` sections (1-sigma keys and noise terms, never the drawn values)
-with the node's ``ins.vertical``; with ``ins.alignment: gyrocompass`` seeded with the
-alignment filter's covariance (:func:`rins_tools.alignment_seed.alignment_seed`). The batch engine builds the same
+with the node's ``ins.vertical``, and its ``vehicle`` section: on a ship the moving-base
+dynamics, published at the last 1 s grid step (the tracker's ``on_grid``); with
+``ins.alignment: gyrocompass`` seeded with the alignment filter's covariance
+(:func:`rins_tools.alignment_seed.alignment_seed`). The batch engine builds the same
 tracker from the same scenario (``rins_tools.batch_bag``), so run and batch publish the
 same covariances.
 """
@@ -64,8 +66,16 @@ def covariance_model(scenario_yaml: str, config: InsConfig) -> CovarianceTracker
         raise UserError(f"the scenario is not valid YAML: {exc}") from None
     if not isinstance(data, Mapping):
         raise UserError(f"the scenario is not a mapping of sections: {type(data).__name__}")
+    # the vehicle's section too: on a ship the moving-base dynamics (as the batch bag)
+    duration_s = data.get("duration_s", 86400.0)
+    if not isinstance(duration_s, (int, float)) or isinstance(duration_s, bool) \
+            or not duration_s > 0:
+        raise UserError(f"the scenario's duration_s must be a positive number of seconds, "
+                        f"got {duration_s!r}")
     tracker = CovarianceTracker.from_sections(data.get("site"), data.get("turntable"),
-                                              data.get("imu"), config.vertical)
+                                              data.get("imu"), config.vertical,
+                                              vehicle=data.get("vehicle"),
+                                              duration_s=float(duration_s))
     if config.gyrocompass:
         site = Site.from_dict(data.get("site"))
         vc = VehicleConfig.from_dict(data.get("vehicle"))

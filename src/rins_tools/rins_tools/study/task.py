@@ -176,16 +176,6 @@ def run_task(spec: RunSpec) -> RunResult:
                      time.perf_counter() - wall0, worker_name(), time.process_time() - cpu0)
 
 
-def covariance_tracker_class():
-    """The INS's covariance tracker class (``rins_analytic.covariance`` where it lives
-    now, else ``rins_analytic.linear``)."""
-    try:
-        from rins_analytic.covariance import CovarianceTracker
-    except ImportError:
-        from rins_analytic.linear import CovarianceTracker
-    return CovarianceTracker
-
-
 def covariance_task(point: int, name: str, values: dict[str, Any],
                     t_ns: tuple[int, ...]) -> dict[str, Any]:
     """The INS's own position covariance at ``t_ns`` for one grid point.
@@ -199,7 +189,9 @@ def covariance_task(point: int, name: str, values: dict[str, Any],
     from ..scenario import from_dict
     tune_allocator()
     try:
-        tracker = covariance_tracker_class().from_scenario(from_dict(name, values))
+        # what the INS publishes (the moving-base dynamics on a ship, a self-alignment's seed)
+        from ..alignment_seed import scenario_tracker
+        tracker = scenario_tracker(from_dict(name, values))
         at = np.asarray(t_ns, dtype=np.int64)
         cov = tracker.position_covariances_enu(at)
     except Exception as exc:  # a missing covariance leaves the runs valid
@@ -217,5 +209,5 @@ def probe_task() -> str:
 
 
 __all__ = ["ROW_METRICS", "SERIES_COLUMNS", "RunResult", "run_task", "covariance_task",
-           "covariance_tracker_class", "scenario_for_run", "sample_at", "summary_metrics",
+           "scenario_for_run", "sample_at", "summary_metrics",
            "probe_task", "tune_allocator"]
