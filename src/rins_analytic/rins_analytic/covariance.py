@@ -23,6 +23,7 @@ from rins_common.conventions import (
     COVARIANCE_TYPE_UNKNOWN,
     VERTICAL_HOLD,
 )
+from rins_common.rotation import quat_to_dcm
 from rins_common.site import Site
 from rins_common.timing import sample_counts, sample_index, stamps_of
 from rins_common.units import NS
@@ -36,7 +37,7 @@ from rins_imu_sim.config import (
     GyroConfig,
     ImuConfig,
 )
-from rins_imu_sim.model import CONSTANT_TERMS
+from rins_imu_sim.model import CONSTANT_TERMS, ImuModel
 from rins_kinematics.vehicle import Vehicle, VehicleConfig
 from rins_turntable.config import TurntableConfig
 
@@ -58,7 +59,7 @@ from .dynamics import (
     enu_from_position_states,
     van_loan_noise,
 )
-from .inputs import NavErrorInputs, TruthSamples, samples_per_step
+from .inputs import NavErrorInputs, TruthSamples, linear_unit_inputs, samples_per_step
 from .moving import MovingErrorModel, noise_steps, recursion, step_length_s
 from .runner import POLE_MARGIN_DEG, moving_vehicle, nears_pole
 
@@ -224,7 +225,12 @@ class CovarianceTracker:
         self._moving = None if vehicle is None else \
             MovingErrorModel(vehicle, self.rate_hz, self.m, vertical)
         shared = TruthSamples(schedule, site, self.rate_hz, vehicle=vehicle)
+        self._shared = shared
         self._inputs = [NavErrorInputs(schedule, site, c[2], self.m, shared) for c in cols]
+        # on a moving vehicle nothing repeats: the unit constants' inputs in their linear
+        # form, all from one truth per block (:func:`rins_analytic.inputs.linear_unit_inputs`)
+        self._unit_A = None if vehicle is None or not cols else np.array(
+            [ImuModel(c[2]).linear_error_matrices() for c in cols])
         self._S = np.zeros((len(self.active), len(cols)))
         self._input_period = None if vehicle is not None else \
             period_steps(schedule, self.rate_hz, self.m)
@@ -374,15 +380,33 @@ class CovarianceTracker:
         Phi, Gam, Fa = self._moving.discrete(t)
         return Phi, Gam, noise_steps(Fa, self._Qc, step_length_s(t))
 
-    def _tables(self, j0: int, j1: int, mv: tuple | None = None
+    def _moving_inputs(self, k0: int, k1: int) -> tuple[NDArray, NDArray]:
+        """On a moving vehicle: the unit constants' summed inputs (K, 6, nc) of the grid
+        steps over samples ``k0 .. k1`` (whole steps of ``m`` samples, or one partial step)
+        and the block attitudes ``rot_n_imu`` (k1 - k0, 3, 3) at the samples' middles, both
+        from one truth per block (the same attitudes :func:`block_noise.block_attitudes`
+        gives: ``rot_n_vehicle rot_vehicle_imu`` at the same instants)."""
+        per = self.m if k1 - k0 >= self.m else k1 - k0
+        nc = 0 if self._unit_A is None else len(self._unit_A)
+        us, Cs = [], []
+        block = NavErrorInputs.BLOCK_STEPS * per
+        for a in range(k0, k1, block):
+            b = min(k1, a + block)
+            t, dth, dv, q = self._shared.get(a, b)
+            C = quat_to_dcm(q)
+            Cs.append(C)
+            us.append(np.zeros(((b - a) // per, 6, 0)) if not nc else
+                      linear_unit_inputs(C, np.diff(t) / NS, dth, dv, self._unit_A, per))
+        return np.concatenate(us), np.concatenate(Cs)
+
+    def _tables(self, j0: int, j1: int, mv: tuple | None = None, C: NDArray | None = None
                 ) -> tuple[NDArray, NDArray, NDArray]:
         """``(Phi, Qd, idx)``: the augmented transition of grid step ``j0 + k`` is
         ``Phi[idx[k]]`` (one table per period of the block attitudes, when there is one;
-        on a moving vehicle one per step, from ``mv``)."""
+        on a moving vehicle one per step, from ``mv`` and the block attitudes ``C`` of
+        :meth:`_moving_inputs`)."""
         m = self.m
         if mv is not None:
-            C = block_attitudes(self._schedule, self.site, self.rate_hz, j0 * m, j1 * m,
-                                self._vehicle)
             Phi, Qd = augmented_steps(self._terms, C.reshape(j1 - j0, m, 3, 3),
                                       1.0 / self.rate_hz, mv[0], mv[1], self.h, mv[2])
             return Phi, Qd, np.arange(j1 - j0)
@@ -412,16 +436,20 @@ class CovarianceTracker:
             j0, jb = self._j, min(j1, self._j + chunk)
             sel = np.flatnonzero((want > j0) & (want <= jb))
             ks = want[sel] - j0 - 1                       # indices within the chunk
-            mv = None if self._moving is None else self._moving_steps(j0 * self.m,
-                                                                      jb * self.m)
+            mv = C = None
+            if self._moving is not None:
+                mv = self._moving_steps(j0 * self.m, jb * self.m)
+                u, C = self._moving_inputs(j0 * self.m, jb * self.m)
+            elif self._inputs:
+                u = self._step_inputs(j0, jb)
             if self._inputs:
-                S_hist = self._run_constants(self._step_inputs(j0, jb) / self.h, mv)
+                S_hist = self._run_constants(u / self.h, mv)
                 S_out[sel] = S_hist[ks]
                 self._S = S_hist[-1]
             else:
                 S_out[sel] = self._S
             if self._noise:
-                Phi, Qd, idx = self._tables(j0, jb, mv)
+                Phi, Qd, idx = self._tables(j0, jb, mv, C)
                 record = np.full(jb - j0, -1, dtype=np.int64)
                 record[ks] = sel
                 propagate(self._P, Phi, Qd, idx, record, na, P_out)
@@ -441,14 +469,18 @@ class CovarianceTracker:
         k0 = self._j * self.m
         mv = None if self._moving is None else self._moving_steps(k0, k0 + r)
         S = self._S
-        if self._inputs:
+        C = None
+        if mv is not None:
+            u, C = self._moving_inputs(k0, k0 + r)
+        elif self._inputs:
             u = np.stack([src.partial(self._j, r) for src in self._inputs], axis=-1)
+        if self._inputs:
             S = prop.run(u / hr, self._S)[0] if mv is None else \
                 mv[0][0] @ self._S + mv[1][0] @ (u[0] / hr)
         P = self._P
         if self._noise:
-            C = block_attitudes(self._schedule, self.site, self.rate_hz, k0, k0 + r,
-                                self._vehicle)
+            if C is None:
+                C = block_attitudes(self._schedule, self.site, self.rate_hz, k0, k0 + r)
             if mv is None:
                 Phi, Qd = self._steps(C[None], prop, hr, qd_x)
             else:

@@ -210,6 +210,40 @@ class TruthSamples:
         return self._get(k0, k1)[5]
 
 
+def linear_unit_inputs(C: NDArray, dt: NDArray, dtheta: NDArray, dv: NDArray, A: NDArray,
+                       per_step: int) -> NDArray:
+    """Summed ENU error increments (K, 6, nc) of ``nc`` IMU error models that are linear with
+    constant coefficients (:meth:`rins_imu_sim.model.ImuModel.linear_error_matrices`).
+
+    Per sample the error is ``C A_g (dt, dtheta)`` and ``C A_a (dt, dv)``, so a step's sum
+    is ``sum_rc T[a, r, c] A[r, c]`` with ``T = sum_samples C[:, r] x[c]`` formed once for
+    every model: what :meth:`NavErrorInputs.steps` gives for each (the errors formed
+    directly rather than as ``measured - true``: equal to rounding).
+
+    Parameters
+    ----------
+    C : (N, 3, 3)
+        ``rot_n_imu`` at the samples' middles (:meth:`TruthSamples.get`).
+    dt : (N,)
+        Sample lengths [s].
+    dtheta, dv : (N, 3)
+        True increments [rad], [m/s] (block axes).
+    A : (nc, 2, 3, 4)
+        The models' ``(A_gyro, A_accel)``.
+    per_step : int
+        Samples per grid step (``N`` a whole number of them).
+    """
+    n = len(dt)
+    K = n // per_step
+    C9 = np.ascontiguousarray(C.reshape(K, per_step, 9).transpose(0, 2, 1))   # (K, 9, m)
+    out = np.empty((K, 6, len(A)))
+    for s, inc in ((0, dtheta), (1, dv)):
+        x = np.concatenate([dt[:, None], inc], axis=1).reshape(K, per_step, 4)
+        T = np.matmul(C9, x).reshape(K, 3, 3, 4)                               # (K, a, r, c)
+        out[:, 3 * s:3 * s + 3] = np.einsum("karc,nrc->kan", T, A[:, s])
+    return out
+
+
 class NavErrorInputs:
     """Per-grid-step ENU error increments of an IMU error model (the model's input).
 
@@ -397,5 +431,5 @@ class NavErrorInputs:
         return s.sum(axis=0, keepdims=True)
 
 
-__all__ = ["grid_sum", "rotate_to_nav", "samples_per_step", "deterministic_config",
+__all__ = ["grid_sum", "rotate_to_nav", "linear_unit_inputs", "samples_per_step", "deterministic_config",
            "TruthSamples", "NavErrorInputs"]

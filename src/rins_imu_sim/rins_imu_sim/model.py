@@ -200,6 +200,40 @@ class ImuModel:
         acceleration variance of one sample (the ``sensor_msgs/Imu`` covariances)."""
         return self._p[0]["gyro"]["arw"] ** 2, self._p[0]["accel"]["vrw"] ** 2
 
+    #: The parameters :meth:`linear_error_matrices` needs at zero.
+    _NONLINEAR = {"gyro": ("asymmetry", "bias_tc", "scale_factor_tc", "dynamic_misalignment",
+                           "g_sensitivity", "arw", "gm_sigma", "rrw", "pulse"),
+                  "accel": ("asymmetry", "quadratic", "bias_tc", "scale_factor_tc", "vrw",
+                            "gm_sigma", "pulse")}
+
+    def linear_error_matrices(self) -> tuple[NDArray, NDArray]:
+        """``(A_gyro, A_accel)``, each (3, 4): the errors ``measured - true`` of a sample
+        are ``A_gyro (dt, dtheta)`` [rad] and ``A_accel (dt, dv)`` [m/s] (block axes; ``dt``
+        [s], the increments [rad], [m/s]), for a configuration whose only errors are the
+        constant biases, scale factors and misalignments (the module doc's equations with
+        every other term zero): ``A = [b | diag(s) + Gsf]``. What the covariance tracker
+        uses for its unit constants on a moving vehicle, where nothing repeats and the
+        24 unit models would otherwise run over every sample.
+
+        Raises
+        ------
+        ValueError
+            Another term (asymmetry, quadratic, dynamic misalignment, g-sensitivity, a
+            temperature coefficient, noise, quantization) is not zero.
+        """
+        p = self._p[0]
+        out = []
+        for sec in ("gyro", "accel"):
+            for name in self._NONLINEAR[sec]:
+                if np.any(p[sec][name] != 0.0):
+                    raise ValueError(f"imu.{sec}: {name} is not zero; the errors are not "
+                                     "linear with constant coefficients")
+            A = np.zeros((3, 4))
+            A[:, 0] = p[sec]["bias"]
+            A[:, 1:] = np.diag(p[sec]["scale_factor"]) + p[sec]["misalignment"]
+            out.append(A)
+        return out[0], out[1]
+
     # -- the measurement ----------------------------------------------------------------
     def measure(self, t_ns: ArrayLike, dtheta_true: ArrayLike, dv_true: ArrayLike,
                 errors_only: bool = False, temperature: bool = True

@@ -255,3 +255,34 @@ def test_chunks_must_be_consecutive():
         m.measure(T_CYCLE[11:21], TRUTH[0][11:20], TRUTH[1][11:20])
     with pytest.raises(ValueError, match="shapes"):
         m.measure(T_CYCLE[10:21], TRUTH[0][:5], TRUTH[1][:5])
+
+
+def test_linear_error_matrices_reproduce_measure():
+    """``A = [b | diag(s) + Gsf]`` per sensor: ``A (dt, increment)`` equals the kernel's
+    ``errors_only`` output for a configuration of biases, scale factors and misalignments
+    (random increments at 100 Hz, rates to 30 deg/s): to 1e-18 rad / m/s (rounding of
+    1e-9-sized errors); and any other term is refused by name."""
+    cfg = ImuConfig.from_dict({
+        "rate_hz": 100.0,
+        "gyro": {"bias_deg_h": [0.01, -0.02, 0.03], "scale_factor_ppm": [5, -3, 2],
+                 "misalignment_arcsec": {"xy": 3, "xz": -5, "yx": 2, "yz": 4, "zx": -1,
+                                         "zy": 6}},
+        "accel": {"bias_ug": [30, -20, 25], "scale_factor_ppm": [40, -30, 50],
+                  "misalignment_arcsec": {"xy": 5, "xz": -4, "yx": 3, "yz": 4, "zx": -5,
+                                          "zy": 3}}})
+    model = ImuModel(cfg)
+    A_g, A_a = model.linear_error_matrices()
+    rng = np.random.default_rng(5)
+    t = sample_times_ns(100.0, 0, 1001)
+    dt = np.diff(t) / NS
+    dth = rng.uniform(-0.005, 0.005, (1000, 3))
+    dv = rng.uniform(-0.1, 0.1, (1000, 3))
+    eg, ea, _ = model.measure(t, dth, dv, errors_only=True)
+    x_g = np.concatenate([dt[:, None], dth], axis=1)
+    x_a = np.concatenate([dt[:, None], dv], axis=1)
+    assert np.abs(x_g @ A_g.T - eg).max() < 1e-18
+    assert np.abs(x_a @ A_a.T - ea).max() < 1e-17
+    assert A_g[0, 3] == pytest.approx(-5 * ARCSEC) and A_a[1, 0] == pytest.approx(-20 * UG)
+    with pytest.raises(ValueError, match="asymmetry"):
+        ImuModel(ImuConfig.from_dict({"gyro": {"scale_factor_asymmetry_ppm": [1, 0, 0]}})
+                 ).linear_error_matrices()

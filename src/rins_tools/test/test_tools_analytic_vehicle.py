@@ -321,3 +321,57 @@ def test_analyze_runs_over_the_pole():
     assert a.sigma is None and "not computed" in rows["1-sigma lat / lon error"]
     assert np.isfinite(a.linear.north_m).all() and np.isfinite(a.linear.east_m).all()
     assert np.abs(a.linear.north_m).max() > 1.0
+
+
+def test_linear_unit_inputs_equal_the_imu_model_on_a_ship():
+    """The tracker's unit-constant inputs on a moving vehicle in their linear form
+    (rins_analytic.inputs.linear_unit_inputs, one truth for all 24) equal those of the 24
+    unit IMU models run sample by sample (NavErrorInputs) on ship-transit, 10 min: measured
+    4e-11 of each input's largest step, asserted 1e-9 (the models form ``measured - true``
+    as a difference of increments, the linear form the error directly); the block
+    attitudes are block_noise's."""
+    sc = load_scenario("ship-transit", duration="10min")
+    tr = an.CovarianceTracker.from_scenario(sc, moving_base=True)
+    assert tr._unit_A is not None and len(tr._inputs) == 24
+    u, C = tr._moving_inputs(0, 600 * tr.m)
+    ref = np.stack([src.steps(0, 600) for src in tr._inputs], axis=-1)
+    scale = np.abs(ref).max(axis=(0, 1))
+    assert np.all(scale > 0)
+    assert (np.abs(u - ref).max(axis=(0, 1)) <= 1e-9 * scale).all()
+    from rins_analytic.block_noise import block_attitudes
+    assert_allclose(C, block_attitudes(tr._schedule, sc.site, tr.rate_hz, 0, 600 * tr.m,
+                                       tr._vehicle), rtol=0, atol=1e-15)
+
+
+def test_published_ship_covariance_is_the_last_grid_steps():
+    """On a ship the tracker publishes (``__call__``) the covariance of the last 1 s grid
+    step at or before the stamp (on_grid): equal to the exact tracker's at the grid
+    stamps (to rounding), the same for every stamp within a step, in any order of
+    calls that does not go back; the static vehicle stays exact off the grid."""
+    sc = load_scenario("ship-transit", duration="20min")
+    pub = an.CovarianceTracker.from_scenario(sc, moving_base=True)
+    exact = an.CovarianceTracker.from_scenario(sc, moving_base=True)
+    exact.on_grid = False
+    assert pub.on_grid and not an.CovarianceTracker.from_scenario(sc).on_grid
+    grid = np.array([1, 59, 60, 61, 300, 1199]) * NS
+    ce = exact.position_covariances_enu(grid)
+    for k, t in enumerate(grid):
+        cov, kind = pub(int(t))
+        assert_allclose(cov, ce[k], rtol=1e-10)
+        assert kind == pub.covariance_type
+        # a stamp within the step: the same value
+        assert_allclose(pub(int(t) + 500_000_000)[0], ce[k], rtol=1e-10)
+    assert_allclose(pub.position_covariances_enu(grid[-1:] + 999_000_000), ce[-1:], rtol=1e-10)
+    with pytest.raises(ValueError, match="back in time"):
+        pub(10 * NS)
+
+
+def test_ship_covariance_near_a_pole_keeps_the_static_tracker():
+    """A track over a pole: the moving-base tracker is the ENU form, singular there; the
+    published covariance is the static vehicle's, marked APPROXIMATED with the reason."""
+    sc = load_scenario("polar-transit", ["imu.gyro.arw_deg_rth=0.001"], "6h")
+    tr = an.CovarianceTracker.from_scenario(sc, moving_base=True)
+    assert tr._vehicle is None and not tr.on_grid
+    assert any("pole" in a for a in tr.approximations)
+    assert tr.covariance_type == 1
+    assert np.isfinite(tr.position_covariance_enu(3600 * NS)).all()
