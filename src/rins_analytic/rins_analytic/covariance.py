@@ -134,7 +134,7 @@ def noise_system(imu: ImuConfig, Ga: NDArray) -> NoiseSystem:
 
 
 #: Grid steps computed at once for the published covariance with ``on_grid`` (1 min at
-#: the default 1 s step: about 50 ms of CPU on a ship, so a stamp costs an index).
+#: the default 1 s step: about 15 ms of CPU on a ship, so a stamp costs an index).
 GRID_LOOKAHEAD: int = 60
 
 
@@ -169,7 +169,7 @@ class CovarianceTracker:
     On a moving vehicle the published covariance (:meth:`__call__`, what the INS puts on
     its fixes) is that of the last grid step ``<= t`` (``on_grid``): a step in between
     would need the sensitivities of every constant and the vehicle's dynamics over a
-    partial step per stamp (tens of ms each), and a covariance changes over 1 s by less
+    partial step per stamp (ms each), and a covariance changes over 1 s by less
     than 1e-3 of itself after the first minute. The steps are computed
     :data:`GRID_LOOKAHEAD` at a time and kept, so a stamp costs an index.
 
