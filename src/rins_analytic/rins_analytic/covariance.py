@@ -256,6 +256,7 @@ class CovarianceTracker:
             self._period = None         # the vehicle's motion does not repeat
         self._table: tuple[NDArray, NDArray] | None = None
         self._j = 0
+        self._j_start = 0               # the step navigation starts at (seed)
         self._partial: dict[int, tuple] = {}
 
     @classmethod
@@ -294,16 +295,46 @@ class CovarianceTracker:
         return cls(tt.joint_schedule(), st, ImuConfig.from_dict(imu), vertical, step_s,
                    Vehicle(vc, st) if vc.moving else None, duration_s=duration_s)
 
-    def seed(self, P0: ArrayLike) -> None:
+    @property
+    def coloured(self) -> tuple:
+        """The coloured terms carried as block-frame states (their order in the state)."""
+        return tuple(self._terms)
+
+    def seed(self, P0: ArrayLike, start_ns: int = 0, S0: ArrayLike | None = None,
+             X0: ArrayLike | None = None) -> None:
         """Start from the error-state covariance ``P0`` (9, 9) (:data:`STATE_NAMES` order,
-        phi of eq. (2) and dv in ENU) instead of zero: the self-alignment filter's
-        covariance at the end of the alignment (``rins_tools.emulated_ins.alignment_seed``).
+        phi of eq. (2) and dv in ENU) instead of zero, at ``start_ns``, with the part of the
+        state driven by the random constants ``S0`` (9, nc) (the sensitivities at the start,
+        columns in :attr:`constants` order; the state is ``S c`` plus the rest of
+        covariance ``P``), and the covariance ``X0`` (9, 3 n) of the state with the
+        coloured terms' block-frame states (:attr:`coloured` order): a self-alignment's
+        residual at its end, when the INS starts navigating (``rins_tools.alignment_seed``).
+
+        The propagation then starts at the grid step nearest ``start_ns`` (exact when the
+        alignment lasts whole seconds); the sensor errors act from there on, at their
+        absolute times (the gimbal's phase, the vehicle's state); a query before it gets
+        the seed (the INS is aligning at its known position: no position error). Starting
+        at t = 0 instead would run the alignment's tilt a Schuler phase of 10 min ahead
+        (at 1 h its position error is ``sin`` of 50 min's phase, not 60 min's: 45 % less).
         Call before the first query; the held states' rows are ignored."""
-        if self._j:
+        if self._j != self._j_start or self._grid_cache is not None:
             raise ValueError("seed() must come before the first propagation")
         na = len(self.active)
         self._P[:na, :na] += np.asarray(P0, dtype=float)[np.ix_(self.active, self.active)]
         self._noise = True              # the seeded covariance propagates even without noise
+        if S0 is not None:
+            S0 = np.asarray(S0, dtype=float)
+            if S0.shape != (9, len(self.constants)):
+                raise ValueError(f"S0 must be (9, {len(self.constants)}), got {S0.shape}")
+            self._S = S0[self.active].copy()
+        if X0 is not None:
+            X0 = np.asarray(X0, dtype=float)
+            if X0.shape != (9, 3 * len(self._terms)):
+                raise ValueError(f"X0 must be (9, {3 * len(self._terms)}), got {X0.shape}")
+            self._P[:na, na:] = X0[self.active]
+            self._P[na:, :na] = X0[self.active].T
+        k = max(sample_index(self.rate_hz, int(start_ns)), 0)
+        self._j_start = self._j = int(round(k / self.m))
 
     # -- what is known ------------------------------------------------------------------
     @property
@@ -538,9 +569,12 @@ class CovarianceTracker:
         return out
 
     def _locate(self, t_ns: ArrayLike) -> tuple[NDArray, NDArray]:
-        """Grid step and remainder (samples) of the last IMU stamp ``<= t_ns``."""
+        """Grid step and remainder (samples) of the last IMU stamp ``<= t_ns`` (the start
+        step, remainder 0, before navigation starts: :meth:`seed`)."""
         k = np.maximum(sample_counts(self.rate_hz, np.atleast_1d(t_ns)), 0)
-        return np.divmod(k, self.m)
+        j, r = np.divmod(k, self.m)
+        early = j < self._j_start
+        return np.where(early, self._j_start, j), np.where(early, 0, r)
 
     def _at(self, t_ns: int) -> NDArray:
         (j,), (r,) = self._locate(int(t_ns))
@@ -563,8 +597,8 @@ class CovarianceTracker:
         ``NavSatFix.position_covariance`` order, row-major); with ``on_grid`` at the last
         grid step ``<= t_ns`` (class doc)."""
         if self.on_grid:           # plain integers: a stamp costs an index (class doc)
-            return self._grid_enu(max(sample_index(self.rate_hz, int(t_ns)), 0) // self.m
-                                  ).copy()
+            j = max(sample_index(self.rate_hz, int(t_ns)), 0) // self.m
+            return self._grid_enu(max(j, self._j_start)).copy()
         return self._enu(self._at(t_ns), t_ns)
 
     def _grid_enu(self, j: int) -> NDArray:

@@ -136,15 +136,12 @@ def run_linear_model(scenario, duration_s: float | None = None, step_s: float = 
     # (turntable.geometry.*, imu.mounting_misalignment_arcsec): when and where the sensor
     # errors point
     block = scenario.turntable.block_schedule(imu.mounting_misalignment_arcsec)
-    polar = vehicle is not None and (frame == "ecef" or (
-        frame is None and nears_pole(vehicle, stamps_of(rate, np.array([0, n_samples])))))
+    polar = _model_frame(frame, vehicle, stamps_of(rate, np.array([0, n_samples]))) == "ecef"
     inputs = NavErrorInputs(block, site, deterministic_config(imu), m,
                             vehicle=vehicle, compensated_m=compensated,
                             frame="ecef" if polar else "enu")
-    knots = np.arange(0, n_full + 1, dtype=np.int64) * m
-    if rem:
-        knots = np.append(knots, n_samples)
-    t_ns = stamps_of(rate, knots)       # grid times = stamps of every m-th sample
+    t_ns = stamps_of(rate, np.append(np.arange(0, n_full + 1, dtype=np.int64) * m,
+                                     [n_samples] if rem else []).astype(np.int64))
     # the truth's actual gravity against the INS's normal gravity (site.gravity.*)
     gravity = GravityInput(site, rate, m, vehicle, frame="ecef" if polar else "enu")
     if polar:
@@ -213,6 +210,16 @@ def moving_vehicle(scenario) -> Vehicle | None:
     if cfg is None or not cfg.moving:
         return None
     return Vehicle(cfg, scenario.site)
+
+
+def _model_frame(frame: str | None, vehicle: Vehicle | None, span_ns: NDArray) -> str:
+    """The moving-base model's frame (:func:`run_linear_model`'s ``frame``): ``enu`` for
+    the static vehicle; for a moving one ``frame`` or, when None, ``ecef`` near a pole."""
+    if vehicle is None:
+        return "enu"
+    if frame is not None:
+        return frame
+    return "ecef" if nears_pole(vehicle, span_ns) else "enu"
 
 
 def nears_pole(vehicle: Vehicle, span_ns: NDArray) -> bool:

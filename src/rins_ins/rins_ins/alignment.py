@@ -368,15 +368,24 @@ def propagate(P: NDArray, x: NDArray, lat_rad: float, g: float, dt_s: float,
               sums: NDArray, model: FilterModel) -> tuple[NDArray, NDArray]:
     """Prediction over one step of ``dt_s`` [s] with the step's ``sums`` (54,)."""
     F, phi = transition(lat_rad, g, dt_s, sums)
+    Qd = discrete_noise(F, process_noise(model), dt_s)
+    return phi @ P @ phi.T + Qd, phi @ x
+
+
+def process_noise(model: FilterModel) -> NDArray:
+    """The filter's white-noise spectral densities (29, 29), diagonal: ARW and VRW on
+    (F1-F2), the biases' drift over the alignment (warm-up) as random walks of that size."""
     qc = np.zeros(N_STATES)
     qc[I_PSI] = model.arw_rad_rts ** 2
     qc[I_DV] = model.vrw_m_s_rts ** 2
-    # the biases' drift over the alignment (warm-up) as random walks of that size
     qc[I_BG] = model.gyro_bias_drift_rad_s ** 2 / model.duration_s
     qc[I_BA] = model.accel_bias_drift_m_s2 ** 2 / model.duration_s
-    Qc = np.diag(qc)
-    Qd = Qc * dt_s + (F @ Qc + Qc @ F.T) * dt_s ** 2 / 2.0
-    return phi @ P @ phi.T + Qd, phi @ x
+    return np.diag(qc)
+
+
+def discrete_noise(F: NDArray, Qc: NDArray, dt_s: float) -> NDArray:
+    """``Qd`` of a step (second order in ``F dt``)."""
+    return Qc * dt_s + (F @ Qc + Qc @ F.T) * dt_s ** 2 / 2.0
 
 
 def measure(P: NDArray, x: NDArray, z: NDArray, model: FilterModel
@@ -416,6 +425,19 @@ def predicted_covariance(site: Site, config: InsConfig,
         Start of the alignment [ns].
     """
     model = FilterModel.from_config(config)
+    P, x = model.prior(), np.zeros(N_STATES)
+    for lat, g, dt_s, sums in filter_steps(site, config, rot_n_imu_at, rate_hz, t0_ns):
+        P, x = propagate(P, x, lat, g, dt_s, sums, model)
+        P, x = measure(P, x, x[I_DV], model)
+    return P
+
+
+def filter_steps(site: Site, config: InsConfig, rot_n_imu_at: Callable[[NDArray], NDArray],
+                 rate_hz: float, t0_ns: int = 0):
+    """The fine-alignment filter's steps on given block attitudes (as
+    :func:`predicted_covariance`): ``(lat_rad, g, dt_s, sums)`` per step, the arguments
+    of :func:`propagate` (the increments those of the attitudes plus the Earth's rate, and
+    of gravity)."""
     lat, g = site.lat_rad, float(earth.normal_gravity(site.lat_rad, site.height_m))
     t_c = phase_times_ns(config, t0_ns)[0]
     steps = np.r_[np.int64(t_c), fine_step_times_ns(config, t_c, t0_ns)]
@@ -432,12 +454,63 @@ def predicted_covariance(site: Site, config: InsConfig,
     dv = np.einsum("kji,j->ki", c_mid, np.array([0.0, 0.0, g])) * dt[:, None]
     cum = np.vstack([np.zeros(N_SUMS), np.cumsum(step_sums(c_mid, dt, dth, dv), axis=0)])
     idx = np.searchsorted(t, steps, side="left")
-    P, x = model.prior(), np.zeros(N_STATES)
     for k in range(len(steps) - 1):
-        P, x = propagate(P, x, lat, g, (t[idx[k + 1]] - t[idx[k]]) / NS,
-                         cum[idx[k + 1]] - cum[idx[k]], model)
-        P, x = measure(P, x, x[I_DV], model)
-    return P
+        yield lat, g, (t[idx[k + 1]] - t[idx[k]]) / NS, cum[idx[k + 1]] - cum[idx[k]]
+
+
+def actual_covariance(site: Site, config: InsConfig,
+                      rot_n_imu_at: Callable[[NDArray], NDArray], rate_hz: float,
+                      P0: NDArray, Qc: NDArray, M0: NDArray, t0_ns: int = 0
+                      ) -> tuple[NDArray, NDArray]:
+    """Covariance analysis of the filter's *actual* error at the end of alignment.
+
+    The filter runs with its own model (:class:`FilterModel`: its priors and noise, its
+    gains); the sensor's true statistics may differ (a covariance of what the errors are
+    across units, rather than of what the filter assumes). Its estimation error
+    ``e = x_hat - x`` obeys ``e+ = (I - K H)(Phi e - w)`` with the filter's gains ``K``, so
+
+        P_e+ = (I - K H)(Phi P_e Phi' + Qd_true)(I - K H)'      (the velocity measurement
+        M+   = (I - K H) Phi M                                   is exact at rest)
+
+    with ``M = cov(e, c)`` the covariance with constants ``c`` of the true error (constant,
+    so independent of the noise): ``M0 = cov(e0, c)``, e.g. ``-cov(x_c, c)`` on the bias and
+    matrix states (the filter starts from zero estimates).
+
+    Parameters
+    ----------
+    site, config, rot_n_imu_at, rate_hz, t0_ns
+        As :func:`predicted_covariance`.
+    P0 : (29, 29)
+        True covariance of the error at the coarse end.
+    Qc : (29, 29)
+        True white-noise spectral densities (as :func:`process_noise`).
+    M0 : (29, nc)
+        ``cov(e0, c)``.
+
+    Returns
+    -------
+    P_e : (29, 29)
+        Covariance of the actual error at the end.
+    M : (29, nc)
+        Its covariance with ``c``.
+    """
+    model = FilterModel.from_config(config)
+    Qf = process_noise(model)
+    R = np.eye(2) * model.velocity_sigma_m_s ** 2
+    P = model.prior()
+    Pe, M = np.array(P0, dtype=float), np.array(M0, dtype=float)
+    eye = np.eye(N_STATES)
+    for lat, g, dt_s, sums in filter_steps(site, config, rot_n_imu_at, rate_hz, t0_ns):
+        F, phi = transition(lat, g, dt_s, sums)
+        P = phi @ P @ phi.T + discrete_noise(F, Qf, dt_s)
+        Pe = phi @ Pe @ phi.T + discrete_noise(F, Qc, dt_s)
+        M = phi @ M
+        K = np.linalg.solve(_H @ P @ _H.T + R, _H @ P).T
+        IKH = eye - K @ _H
+        P = IKH @ P @ IKH.T + K @ R @ K.T
+        Pe = IKH @ Pe @ IKH.T
+        M = IKH @ M
+    return Pe, M
 
 
 def phase_times_ns(config: InsConfig, t0_ns: int = 0) -> tuple[int, int]:
@@ -677,5 +750,6 @@ def alignment_report(result: AlignmentResult, rot_vehicle_imu: ArrayLike,
 __all__ = ["ALIGNMENT_TRUTH", "ALIGNMENT_GYROCOMPASS", "ALIGNMENT_MODES", "Aligner",
            "AlignmentReport", "alignment_report",
            "AlignmentResult", "FilterModel", "aligned_state", "attitude_errors",
-           "coarse_attitude", "predicted_covariance", "textbook_heading_sigma_rad",
+           "coarse_attitude", "predicted_covariance", "actual_covariance", "filter_steps",
+           "process_noise", "discrete_noise", "textbook_heading_sigma_rad",
            "phase_times_ns", "fine_step_times_ns", "check_site"]

@@ -37,7 +37,7 @@ from rins_ins.node import NODE_NAME, PARAMETERS, InsNode
 from rins_kinematics.vehicle import Vehicle, VehicleConfig
 from rins_turntable.config import TurntableConfig
 
-from .alignment_seed import alignment_seed
+from .alignment_seed import alignment_seed, navigation_start_ns
 
 
 def covariance_model(scenario_yaml: str, config: InsConfig) -> CovarianceTracker | None:
@@ -79,9 +79,11 @@ def covariance_model(scenario_yaml: str, config: InsConfig) -> CovarianceTracker
     if config.gyrocompass:
         site = Site.from_dict(data.get("site"))
         vc = VehicleConfig.from_dict(data.get("vehicle"))
-        tracker.seed(alignment_seed(site, TurntableConfig.from_dict(data.get("turntable")),
-                                    config, ImuConfig.from_dict(data.get("imu")).rate_hz,
-                                    Vehicle(vc, site) if vc.moving else None))
+        imu = ImuConfig.from_dict(data.get("imu"))
+        P0, S0, X0 = alignment_seed(site, TurntableConfig.from_dict(data.get("turntable")),
+                                    config, imu, Vehicle(vc, site) if vc.moving else None,
+                                    tuple(tracker.constants), tuple(tracker.coloured))
+        tracker.seed(P0, navigation_start_ns(config, imu.rate_hz), S0, X0)
     return tracker if tracker.enabled else None
 
 
