@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 
+from rins_common import earth
 from rins_common.earth import OMEGA_IE
 from rins_common.rotation import quat_mul
 from rins_common.units import ARCMIN, DEG_H, NS
@@ -104,18 +105,69 @@ def test_bad_alignment_keys_exit_2(item):
     assert item.split("=")[0] in proc.stderr and "Traceback" not in proc.stderr
 
 
-def test_covariance_tracker_is_seeded_with_the_filters_covariance():
-    """The fix covariance of a self-aligned INS starts from the alignment filter's attitude
-    and velocity covariance (phi = -psi): the state covariance at the first step holds it,
-    and an hour later the position covariance exceeds the truth-aligned one."""
+HELD = ["imu.rate_hz=10", "turntable.sequence=none", "ins.alignment=gyrocompass"]
+
+
+def _seed(sc):
     from rins_analytic.covariance import CovarianceTracker
     from rins_tools.alignment_seed import alignment_seed
-    sc = load_scenario("navgrade", ["imu.rate_hz=20", "ins.alignment_s=300"])
-    P0 = alignment_seed(sc.site, sc.turntable, sc.ins, sc.imu.rate_hz)
-    assert np.all(np.linalg.eigvalsh(P0) > -1e-30)
-    seeded, plain = CovarianceTracker.from_scenario(sc), CovarianceTracker.from_scenario(sc)
-    seeded.seed(P0)
-    dP = seeded.state_covariance(0) - plain.state_covariance(0)
-    np.testing.assert_allclose(dP[:5, :5], P0[:5, :5], rtol=1e-12, atol=1e-30)
-    t = 3600 * NS
-    assert np.trace(seeded.position_covariance_enu(t)) > np.trace(plain.position_covariance_enu(t))
+    tr = CovarianceTracker.from_scenario(sc)
+    return tr, alignment_seed(sc.site, sc.turntable, sc.ins, sc.imu, None,
+                              tuple(tr.constants), tuple(tr.coloured))
+
+
+def test_the_seed_holds_the_gyrocompass_relations():
+    """Gimbal held, block level and heading east: the alignment leaves the tilt that
+    cancels each horizontal accelerometer bias, ``phi_N = b_E / g``, ``phi_E = -b_N / g``,
+    and the heading that cancels the east gyro bias, ``phi_U = -eps_E / (W cos L)``
+    (Titterton & Weston 10.3): the seed's sensitivities hold them to 1 % (the filter's
+    convergence in 540 s: measured 0.2 % and 0.01 %)."""
+    from rins_common.units import UG
+    sc = load_scenario("ideal", HELD + ["imu.accel.bias_sigma_ug=10",
+                                        "imu.gyro.bias_sigma_deg_h=0.001"])
+    tr, (P0, S0, X0) = _seed(sc)
+    col = {label: j for j, label in enumerate(tr.constants)}
+    g = float(earth.normal_gravity(sc.site.lat_rad))
+    w_cos = earth.OMEGA_IE * np.cos(sc.site.lat_rad)
+    assert S0[1, col["imu.accel.bias_ug[x]"]] == pytest.approx(UG / g, rel=1e-2)
+    assert S0[0, col["imu.accel.bias_ug[y]"]] == pytest.approx(-UG / g, rel=1e-2)
+    assert S0[2, col["imu.gyro.bias_deg_h[x]"]] == pytest.approx(-DEG_H / w_cos, rel=1e-2)
+    eig = np.linalg.eigvalsh(P0)             # the rest: a covariance, to rounding
+    assert eig.min() > -1e-8 * eig.max() and not X0.size
+
+
+def test_the_seed_cancels_the_bias_it_absorbed():
+    """An accelerometer bias alone, gimbal held: the truth-aligned INS makes a Schuler
+    error of ``R b / g`` (the tracker without seed, 103 m at 30 min), the self-aligned one
+    almost none, its tilt having absorbed the bias (the seeded tracker: measured 8.6 m,
+    the filter's own covariance had made it larger, 117 m); asserted below 15 %."""
+    from rins_analytic.covariance import CovarianceTracker
+    from rins_tools.alignment_seed import scenario_tracker
+    sc = load_scenario("ideal", HELD + ["imu.accel.bias_sigma_ug=10"])
+    t = np.array([1800]) * NS
+    plain = CovarianceTracker.from_scenario(sc).position_covariances_enu(t)[0]
+    seeded = scenario_tracker(sc).position_covariances_enu(t)[0]
+    assert np.sqrt(plain[1, 1]) > 50.0
+    assert np.sqrt(seeded[1, 1]) < 0.15 * np.sqrt(plain[1, 1])
+
+
+def test_the_seeded_tracker_starts_at_the_alignments_end():
+    """The seed applies from the end of the alignment: before it the covariance is the
+    seed's (no position error: the INS is aligning at its known position); after it the
+    system is time-invariant here (gimbal held, white noise only), so the seeded tracker
+    at ``t_end + tau`` equals one seeded at 0 at ``tau`` (to rounding)."""
+    from rins_analytic.covariance import CovarianceTracker
+    from rins_tools.alignment_seed import navigation_start_ns
+    sc = load_scenario("ideal", HELD + ["imu.gyro.arw_deg_rth=0.0007", "ins.alignment_s=300"])
+    t_end = navigation_start_ns(sc.ins, sc.imu.rate_hz)
+    assert t_end == 300 * NS
+    _, (P0, S0, X0) = _seed(sc)
+    late, early = CovarianceTracker.from_scenario(sc), CovarianceTracker.from_scenario(sc)
+    late.seed(P0, t_end, S0, X0)
+    early.seed(P0, 0, S0, X0)
+    assert np.abs(late.position_covariance_enu(100 * NS)).max() == 0.0
+    tau = np.array([60, 600, 1800]) * NS
+    a = late.position_covariances_enu(t_end + tau)
+    b = early.position_covariances_enu(tau)
+    assert a.max() > 1.0
+    np.testing.assert_allclose(a, b, rtol=1e-9)

@@ -18,11 +18,11 @@ from rins_tools.scenario import load_scenario
 def test_the_model_is_the_batch_engines_tracker():
     """From the latched scenario text the model builds the tracker the batch engine
     builds from the scenario (run and batch publish the same covariances)."""
-    sc = load_scenario("navgrade", [], "10min")
+    sc = load_scenario("navgrade", [], "20min")
     source = covariance_model(sc.to_yaml(), sc.ins)
     assert isinstance(source, CovarianceTracker)
     ref = scenario_tracker(sc)      # the batch engine's bag (seeded: navgrade aligns itself)
-    for t_ns in (NS, 60 * NS + NS // 3, 600 * NS):
+    for t_ns in (NS, 60 * NS + NS // 3, 600 * NS, 1200 * NS + NS // 3):   # aligned at 600 s
         cov, ctype = source(t_ns)
         assert_array_equal(cov, ref.position_covariance_enu(t_ns))
         assert ctype == ref.covariance_type
