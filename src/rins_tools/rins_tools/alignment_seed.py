@@ -90,7 +90,8 @@ def alignment_seed(site: Site, turntable: TurntableConfig, config: InsConfig,
     tracker's random constants (``cov(x, c) diag(sigma^2)^-1``: the tracker's ``x = S c``
     at the start); ``X0`` (9, 3 n) the error's covariance with its Gauss-Markov bias
     states (block axes, zero columns for a random walk); ``P0`` (9, 9) the covariance of
-    the rest. In the analytic model's states (:data:`rins_analytic.dynamics.STATE_NAMES`).
+    the rest (the Gauss-Markov states' share included: ``X0`` is its block with them). In
+    the analytic model's states (:data:`rins_analytic.dynamics.STATE_NAMES`).
 
     Parameters
     ----------
@@ -148,7 +149,8 @@ def _true_start(config: InsConfig, constants: tuple[str, ...], sigma_key: NDArra
 def _tracker_seed(Pe: NDArray, M: NDArray, sigma_key: NDArray, var: NDArray
                   ) -> tuple[NDArray, NDArray, NDArray]:
     """``(P0, S0, X0)`` of :func:`alignment_seed` from the filter's actual error covariance
-    ``Pe`` and its covariance ``M`` with the constants and Gauss-Markov states."""
+    ``Pe`` and its covariance ``M`` with the constants and Gauss-Markov states (``var``:
+    their variances, unused but for their count)."""
     nc = len(sigma_key)
     # the filter feeds its estimates back: the strapdown is left with minus the estimation
     # error, psi = -e_psi, dv = -e_dv; and phi = -psi
@@ -159,9 +161,9 @@ def _tracker_seed(Pe: NDArray, M: NDArray, sigma_key: NDArray, var: NDArray
         S0[idx] = M[:5, :nc] * sign[:, None] / sigma_key[None, :] ** 2
     X0 = np.zeros((9, len(var)))
     X0[idx] = M[:5, nc:] * sign[:, None]
-    on = var > 0
-    explained = (S0[idx] * sigma_key ** 2) @ S0[idx].T \
-        + (X0[idx][:, on] / var[on]) @ X0[idx][:, on].T
+    # the tracker's state is S c plus a part of covariance P that holds the Gauss-Markov
+    # states too: only the constants' share leaves P (X0 is a block of P, not of S)
+    explained = (S0[idx] * sigma_key ** 2) @ S0[idx].T
     P0 = np.zeros((9, 9))
     P0[np.ix_(idx, idx)] = Pe[:5, :5] * np.outer(sign, sign) - explained
     return 0.5 * (P0 + P0.T), S0, X0
