@@ -2,11 +2,12 @@
 """The INS's published covariance against Monte Carlo of the full simulation (issue 15).
 
 For each random term alone (on the error-free ``ideal`` scenario, at navgrade's size), for
-``navgrade`` and for ``ship-transit`` (navgrade under way: the moving-base tracker), under
-``yuan16`` and with the gimbal held (``turntable.sequence=none``),
-runs a Monte Carlo study of the batch engine (``rins_tools.study.runner.run_study``, the
-code of ``./rins montecarlo``) and prints the sample 1-sigma of the north and east errors
-at 1 h, 6 h and 24 h beside the covariance tracker's, with their ratio.
+``navgrade`` (aligning itself), ``ship-transit`` (navgrade under way: the moving-base
+tracker) and ``ship-moored`` (aligning itself in a sea), under ``yuan16`` and with the
+gimbal held (``turntable.sequence=none``), runs a Monte Carlo study of the batch engine
+(``rins_tools.study.runner.run_study``, the code of ``./rins montecarlo``) and prints the
+sample 1-sigma of the north and east errors at 1 h, 6 h and 24 h beside the covariance
+tracker's, with their ratio.
 
     source install/setup.bash && .venv/bin/python bench/bench_covariance.py \
         [--runs 500] [--rate 10] [--duration 24h] [--workers 2] [--only NAME ...]
@@ -36,6 +37,7 @@ CASES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("gyro_rrw", "ideal", ("imu.gyro.rrw_deg_h_rth=0.00005",)),
     ("navgrade", "navgrade", ()),
     ("ship-transit", "ship-transit", ()),      # navgrade on a ship under way (moving base)
+    ("ship-moored", "ship-moored", ()),        # moored in a sea, aligning itself
     ("accel_bias_instability", "ideal", ("imu.accel.bias_instability_ug=2",
                                          "imu.accel.bias_instability_tau_s=3600")),
     ("gyro_arw", "ideal", ("imu.gyro.arw_deg_rth=0.0007",)),
