@@ -30,7 +30,12 @@ BIN = Path(sys.executable).parent
 #: Runs the command through the CLI once it is registered there, else through the
 #: command module with the CLI's scenario options (the same argparse namespace).
 DRIVER = """
-import argparse, sys
+import argparse, signal, sys
+# as a terminal starts a command: Ctrl-C delivered and raising KeyboardInterrupt (a
+# disposition or mask inherited from the test process, whose earlier tests start ROS
+# contexts and clusters in-process, must not decide it)
+signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT])
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from rins_tools import cli
 from rins_common.errors import UserError
 command, argv = sys.argv[1], sys.argv[2:]
@@ -200,7 +205,8 @@ def test_ctrl_c_stops_the_cluster_and_resume_finishes_with_the_same_numbers(refe
     assert children, "the embedded cluster's worker processes"
     os.killpg(study.pid, signal.SIGINT)               # what a terminal's Ctrl-C does
     code, _, stderr = finish(study, 60)
-    assert code == 130, stderr
+    parent = (signal.getsignal(signal.SIGINT), signal.pthread_sigmask(signal.SIG_BLOCK, []))
+    assert code == 130, f"{stderr}\n(test process: SIGINT handler, blocked set {parent})"
     assert "interrupted" in stderr and "--resume" in stderr
     psutil.wait_procs(children, timeout=10)
     assert not [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
