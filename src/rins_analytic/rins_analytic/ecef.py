@@ -39,11 +39,13 @@ the Coriolis term, oscillating (the sea state), and below 1e-5 of the peak.
 The output is the ENU model's state on the grid (:data:`rins_analytic.dynamics.STATE_NAMES`):
 ``phi_n = C_n_e phi_e + dtheta_n``, ``dv_n = C_n_e dv_e - dtheta_n x v_n``,
 ``dlat = dr_N / M``, ``dlon = dr_E / (N cos L)``, ``dh = dr_U`` with ``dtheta_n = (-dr_N /
-M, dr_E / N, dr_E tan L / N)`` the computed navigation frame's tilt (that is how the INS
+M, dr_E / N, dr_E tan L / N)`` the computed navigation frame's tilt (the transport-rate
+formula of the displacement, :func:`rins_common.earth.transport_rate_n`) (that is how the INS
 reports attitude and velocity: in its own frame at its own position). Its latitude and
 longitude forms and ``phi_U`` are singular at the pole itself (heading and longitude are
 undefined there, for the INS too); the north, east and up errors are the displacement
-``C_n_e dr_e``, which is not (:meth:`EcefErrorModel.enu_position`).
+``C_n_e dr_e``, which is not (:meth:`EcefErrorModel.contract_position` gives them in the
+contract's convention).
 """
 from __future__ import annotations
 
@@ -154,7 +156,7 @@ class EcefErrorModel:
         s, c_en, _, rm_h, rn_h = self._truth(t_ns)
         dr_n = np.stack([x_n[:, I_DLON] * rn_h * np.cos(s.lat_rad), x_n[:, I_DLAT] * rm_h,
                          x_n[:, I_DH]], axis=-1)
-        dth = _tilt(dr_n, s.lat_rad, rm_h, rn_h)
+        dth = earth.transport_rate_n(s.lat_rad, s.height_m, dr_n)   # dtheta_n (module doc)
         out = np.empty_like(x_n)
         out[:, E_PHI] = np.einsum("kij,kj->ki", c_en, x_n[:, PHI] - dth)
         out[:, E_DV] = np.einsum("kij,kj->ki", c_en,
@@ -162,19 +164,14 @@ class EcefErrorModel:
         out[:, E_DR] = np.einsum("kij,kj->ki", c_en, dr_n)
         return out
 
-    def enu_position(self, t_ns: NDArray, x_e: NDArray) -> NDArray:
-        """East, north, up displacement errors ``C_n_e dr_e`` (K, 3) [m]."""
-        _, c_en, *_ = self._truth(t_ns)
-        return np.einsum("kji,kj->ki", c_en, x_e[:, E_DR])
-
     def contract_position(self, t_ns: NDArray, x_e: NDArray
                           ) -> tuple[NDArray, NDArray, NDArray]:
         """North, east, up errors [m] (K,) in the contract's convention, as the INS's
         errors are computed (:func:`rins_common.earth.position_error_m`: latitude and
         longitude differences times the truth's radii): of the INS position
         ``r_e + dr_e``, converted exactly. Away from a pole this is the displacement
-        :meth:`enu_position` to second order in the error; within a few errors' distance
-        of a pole the longitude difference is not small and the two part (docs/analytic.md).
+        ``C_n_e dr_e`` to second order in the error; within a few errors' distance of a
+        pole the longitude difference is not small and the two part (docs/analytic.md).
         """
         s = self.vehicle.state(np.asarray(t_ns, dtype=np.int64))
         r = earth.position_ecef(s.lat_rad, s.lon_rad, s.height_m)
@@ -186,7 +183,7 @@ class EcefErrorModel:
         and longitude forms and ``phi_U`` are inf or nan exactly at a pole)."""
         s, c_en, _, rm_h, rn_h = self._truth(t_ns)
         dr_n = np.einsum("kji,kj->ki", c_en, x_e[:, E_DR])
-        dth = _tilt(dr_n, s.lat_rad, rm_h, rn_h)
+        dth = earth.transport_rate_n(s.lat_rad, s.height_m, dr_n)   # dtheta_n (module doc)
         out = np.empty_like(x_e)
         out[:, PHI] = np.einsum("kji,kj->ki", c_en, x_e[:, E_PHI]) + dth
         out[:, DV] = np.einsum("kji,kj->ki", c_en, x_e[:, E_DV]) - np.cross(dth, s.vel_n)
@@ -253,17 +250,6 @@ class EcefErrorModel:
         out = recursion(Phi, b[:, :, None], self.x[:, None])[:, :, 0]
         self.x = out[-1].copy()
         return out
-
-
-def _tilt(dr_n: NDArray, lat: NDArray, rm_h: NDArray, rn_h: NDArray) -> NDArray:
-    """``dtheta_n`` (K, 3): the computed navigation frame's small rotation for the
-    displacement ``dr_n`` (E, N, U) [m] (module doc)."""
-    out = np.empty_like(dr_n)
-    out[:, 0] = -dr_n[:, 1] / rm_h
-    out[:, 1] = dr_n[:, 0] / rn_h
-    with np.errstate(over="ignore", invalid="ignore"):
-        out[:, 2] = dr_n[:, 0] * np.tan(lat) / rn_h
-    return out
 
 
 __all__ = ["E_PHI", "E_DV", "E_DR", "G_E", "gravity_gradient_e", "ecef_error_dynamics",

@@ -271,13 +271,8 @@ def _run_ecef(vehicle: Vehicle, ins, inputs, t_ns: NDArray, n_full: int, rem: in
     in the ENU layout and the north, east, up errors [m] (the contract's convention)."""
     model = EcefErrorModel(vehicle, ins.vertical, initial_state(vehicle.site, ins),
                            held_to_site=not getattr(ins, "external_height", False))
-    states = [model.x[None, :].copy()]
-    for j0 in range(0, n_full, chunk_steps):
-        j1 = min(n_full, j0 + chunk_steps)
-        states.append(model.step(inputs.steps(j0, j1), t_ns[j0:j1 + 1]))
-    if rem:
-        states.append(model.step(inputs.partial(n_full, rem), t_ns[n_full:n_full + 2]))
-    x_e = np.concatenate(states)
+    x_e = _step_through(model, model.x[None, :].copy(), inputs, t_ns, n_full, rem,
+                        chunk_steps)
     north, east, up = model.contract_position(t_ns, x_e)
     return model.to_enu(t_ns, x_e), north, east, up
 
@@ -287,10 +282,18 @@ def _run_moving(vehicle: Vehicle, ins, inputs: NavErrorInputs, rate: float, m: i
     """The moving-base model (:class:`rins_analytic.moving.MovingErrorModel`)."""
     model = MovingErrorModel(vehicle, rate, m, ins.vertical, initial_state(vehicle.site, ins),
                              held_to_site=not getattr(ins, "external_height", False))
-    states = [model.x[None, :].copy()]
+    first = model.x[None, :].copy()
     if model.forced_vertical:
-        states[0][0, I_DVU] = -vehicle.state(t_ns[:1]).vel_n[0, 2]
-        states[0][0, I_DH] = vehicle.site.height_m - vehicle.state(t_ns[:1]).height_m[0]
+        first[0, I_DVU] = -vehicle.state(t_ns[:1]).vel_n[0, 2]
+        first[0, I_DH] = vehicle.site.height_m - vehicle.state(t_ns[:1]).height_m[0]
+    return _step_through(model, first, inputs, t_ns, n_full, rem, chunk_steps)
+
+
+def _step_through(model, first: NDArray, inputs, t_ns: NDArray, n_full: int, rem: int,
+                  chunk_steps: int) -> NDArray:
+    """States (K+1, 9) of a per-step model (``model.step(incr, t_ns)``, the moving-base
+    ones) over the grid ``t_ns``: ``first``, then chunk by chunk, then the partial step."""
+    states = [first]
     for j0 in range(0, n_full, chunk_steps):
         j1 = min(n_full, j0 + chunk_steps)
         states.append(model.step(inputs.steps(j0, j1), t_ns[j0:j1 + 1]))

@@ -63,16 +63,21 @@ _CONSTANT_STATES = {("gyro", "bias_deg_h"): (I_BG, DEG_H), ("accel", "bias_ug"):
                     ("accel", "misalignment_arcsec"): (I_SA, ARCSEC)}
 
 
+def _parse(label: str) -> tuple[str, str, int, int]:
+    """``(section, key, row, column)`` of a tracker constant's label (``imu.gyro.bias_deg_h[x]``:
+    the diagonal; ``imu.gyro.misalignment_arcsec.xz``: the misalignment's entry)."""
+    sec, rest = label.split(".")[1], label.split(".", 2)[2]
+    if rest.endswith("]"):
+        axis = "xyz".index(rest[-2])
+        return sec, rest[:-3], axis, axis
+    key, ij = rest.rsplit(".", 1)
+    return (sec, key) + MISALIGNMENT_INDEX[ij]
+
+
 def constant_state(label: str) -> tuple[int, float]:
     """The fine-alignment filter's state index and the SI value of one key unit of the
     covariance tracker's constant ``label`` (e.g. ``imu.gyro.misalignment_arcsec.xz``)."""
-    sec, rest = label.split(".")[1], label.split(".", 2)[2]
-    if rest.endswith("]"):
-        key, axis = rest[:-3], "xyz".index(rest[-2])
-        row = col = axis
-    else:
-        key, ij = rest.rsplit(".", 1)
-        row, col = MISALIGNMENT_INDEX[ij]
+    sec, key, row, col = _parse(label)
     states, unit = _CONSTANT_STATES[(sec, key)]
     if states in (I_BG, I_BA):
         return states.start + row, unit
@@ -171,8 +176,7 @@ def _tracker_seed(Pe: NDArray, M: NDArray, sigma_key: NDArray, var: NDArray
 
 def _sigma_of(imu: ImuConfig, label: str) -> float:
     """The scenario's 1-sigma [key unit] of the tracker's constant ``label``."""
-    sec, rest = label.split(".")[1], label.split(".", 2)[2]
-    key = rest[:-3] if rest.endswith("]") else rest.rsplit(".", 1)[0]
+    sec, key = _parse(label)[:2]
     for sec_, key_, sigma_key, _ in CONSTANT_TERMS:
         if (sec_, key_) == (sec, key):
             return float(getattr(getattr(imu, sec), sigma_key))
