@@ -98,9 +98,14 @@ def test_run_on_a_full_disk_is_one_line_exit_1_and_a_readable_bag(small_disk):
     if not mounted:          # inject: every file of the run <= 12 MB (the reserve is 4 MB)
         cmd = ["bash", "-c", "ulimit -f 12288 && exec " + " ".join(cmd)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if mounted:                                # fill the disk once the bag has its reserve
+    if mounted:               # fill the disk once the bag has its reserve and its first chunks
         deadline = time.monotonic() + 120
         while not (bag / ".rins-reserve").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        # samples on disk before the fill (a chunk goes out every second): else the run may
+        # still be starting its nodes when the disk fills, and nothing is recorded
+        while sum(f.stat().st_size for f in bag.glob("*.mcap")) < 32 * 1024 \
+                and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.05)
         _fill(disk, 1 * MB)
     out, err = proc.communicate(timeout=600)
